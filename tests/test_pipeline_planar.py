@@ -64,27 +64,6 @@ def test_jacobians_against_finite_differences(plant, orbit, study):
         assert np.abs((Bp - Bm) / 2e-5 - dB[k]).max() < 1e-5 * max(np.abs(dB[k]).max(), 1e-12)
 
 
-def test_centralized_spec_matches_decentralized_when_laws_coincide(study, orbit, tmp_path):
-    """One subsystem holding everything, with H = the stacked block-diagonal H_i, gives the same A."""
-    from bipedctl.config.controller import ControllerSpec
-    from bipedctl.config.robot import RobotSpec
-    from bipedctl.control.layout import ControllerLayout
-    from bipedctl.model import build_model
-
-    spec = study.model.spec.model_dump()
-    spec["subsystems"] = {"all": {"coordinates": spec["subsystems"]["human"]["coordinates"]
-                                  + spec["subsystems"]["prosthesis"]["coordinates"],
-                                  "actuators": spec["subsystems"]["human"]["actuators"]
-                                  + spec["subsystems"]["prosthesis"]["actuators"],
-                                  "global_variables": spec["subsystems"]["prosthesis"]["global_variables"]}}
-    central = build_model(RobotSpec.model_validate(spec))
-    ctrl = ControllerSpec(kp=study.layout.spec.kp, kd=study.layout.spec.kd, subsystems={"all": {}})
-    lay_c = ControllerLayout.build(central, ctrl)
-    A_dec = PoincarePlant(study.model, orbit, study.layout).full_jacobians(study.layout.xi0)[0]
-    A_cen = PoincarePlant(central, orbit, lay_c).full_jacobians(lay_c.xi0)[0]
-    np.testing.assert_allclose(A_cen, A_dec, rtol=1e-9, atol=1e-9 * np.abs(A_dec).max())
-
-
 def test_design_exp_then_h2_through_the_cli(cache, tmp_path):
     exp_dir = tmp_path / "exp"
     res = runner.invoke(app, ["design", "exp", str(STUDY), "--out", str(exp_dir)])

@@ -91,6 +91,12 @@ def _accept(records: list[IterationRecord], lin: Linearization, step: StepResult
     return rec
 
 
+def _scaled(lin: Linearization, scale: np.ndarray) -> Linearization:
+    """The same model in the BMI's units Δz = Δξ / scale (scale > 0 per free parameter):
+    gains of very different sizes (e.g. position and velocity gains) get comparable steps."""
+    return Linearization(lin.A, lin.B, lin.C, lin.dA * scale[:, None, None], lin.dB * scale[:, None, None])
+
+
 def _backtrack(plant: Plant, xi: np.ndarray, dxi: np.ndarray,
                better: Callable[[Linearization], bool]):
     """Accept a step by the real model: the first of Δξ, Δξ/2, …, Δξ/32 that is ``better``.
@@ -106,13 +112,15 @@ def _backtrack(plant: Plant, xi: np.ndarray, dxi: np.ndarray,
 
 def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "relaxed",
                max_iter: int = 10, target_rho: float = 1.0, solver: ExpStepSolver | None = None,
-               on_iteration: Callback | None = None,
-               history: list[IterationRecord] | None = None) -> DesignResult:
+               on_iteration: Callback | None = None, history: list[IterationRecord] | None = None,
+               scale: np.ndarray | None = None) -> DesignResult:
     """Exponential design (Section IV): iterate until ρ(A(ξ)) < target_rho.
 
-    ``history`` resumes an interrupted run whose last iterate is ``xi0``.
+    ``history`` resumes an interrupted run whose last iterate is ``xi0``; ``scale`` (one
+    positive number per free parameter) sets the units of ‖Δξ‖ in the step (25).
     """
     xi = np.array(xi0, dtype=float)
+    d = np.ones(len(plant.free)) if scale is None else np.asarray(scale, dtype=float)
     lin = plant(xi)
     solver = solver or ExpStepSolver(lin.n, lin.p, w=w, mode=mode)
     records = list(history or [])
@@ -122,12 +130,12 @@ def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "re
         status, reason = "converged", "initial design already meets the target"
     while status != "converged" and len(records) < max_iter:
         t0 = time.perf_counter()
-        step = solver.solve(lin)
+        step = solver.solve(_scaled(lin, d))
         rho0 = spectral_radius(lin.A)
         if not np.all(np.isfinite(step.dxi)) or step.objective >= -w * (1 - rho0**2) - 1e-12:
             reason = f"BMI step failed ({step.solver_status}): no improvement of the linearized model"
             break
-        found = _backtrack(plant, xi, step.dxi, lambda ln, r=rho0: spectral_radius(ln.A) < r)
+        found = _backtrack(plant, xi, d * step.dxi, lambda ln, r=rho0: spectral_radius(ln.A) < r)
         if found is None:
             reason = "no fraction of the BMI step decreases the real spectral radius"
             break
@@ -141,10 +149,12 @@ def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "re
 def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 3,
               target_h2: float | None = None, rel_tol: float = 1e-3,
               solver: H2StepSolver | None = None, on_iteration: Callback | None = None,
-              history: list[IterationRecord] | None = None) -> DesignResult:
+              history: list[IterationRecord] | None = None, scale: np.ndarray | None = None) -> DesignResult:
     """H2 design (Section V) from an exponentially stable ξ⁰: decrease ‖T_dc‖_H2 while the
-    real model stays stable; stop at the target, on stagnation or after max_iter steps."""
+    real model stays stable; stop at the target, on stagnation or after max_iter steps.
+    ``scale`` as in :func:`design_exp`."""
     xi = np.array(xi0, dtype=float)
+    d = np.ones(len(plant.free)) if scale is None else np.asarray(scale, dtype=float)
     lin = plant(xi)
     initial = Evaluation.of(lin)
     if initial.spectral_radius >= 1:
@@ -159,11 +169,11 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
             break
         t0 = time.perf_counter()
         h_before = h2_norm(lin.A, lin.B, lin.C)
-        step = solver.solve(lin)
+        step = solver.solve(_scaled(lin, d))
         if not np.all(np.isfinite(step.dxi)) or step.rho_hat >= 1:
             status, reason = "not_converged", f"H2 step failed ({step.solver_status})"
             break
-        found = _backtrack(plant, xi, step.dxi, lambda ln, hb=h_before: h2_norm(ln.A, ln.B, ln.C) < hb)
+        found = _backtrack(plant, xi, d * step.dxi, lambda ln, hb=h_before: h2_norm(ln.A, ln.B, ln.C) < hb)
         if found is None:
             reason = "no fraction of the H2 step decreases the real H2 norm; kept the last design"
             if not records:

@@ -33,7 +33,9 @@ def controller_yaml(layout: ControllerLayout, xi: np.ndarray) -> str:
             if b.subsystem == name:
                 val = xi[b.offset: b.offset + b.shape[0] * b.shape[1]].reshape(b.shape)
                 phases.setdefault(b.phase, {})[b.kind] = val.tolist()
-        subs[name] = {"free": list(sub.free), "free_phases": list(sub.free_phases), "phases": phases}
+        given = sub.model_dump(include={"coordinates", "actuators", "global_variables", "free"},
+                               exclude_none=True)
+        subs[name] = {**given, "free_phases": list(sub.free_phases), "phases": phases}
     return yaml.safe_dump({"family": layout.spec.family, "kp": layout.spec.kp,
                            "kd": layout.spec.kd, "subsystems": subs}, sort_keys=False)
 
@@ -72,15 +74,16 @@ def _run(kind: str, study: Path | None, out: Path, start: Path | None, overrides
         write_json(ckpt, {"kind": kind, "xi": xi, "iterations": [r.__dict__ for r in history]})
 
     initial = plant(st.layout.xi0)
+    scale = st.layout.parameter_scale[plant.free]
     if kind == "exp":
         cfg = st.spec.exp.model_copy(update={k: v for k, v in overrides.items() if v is not None})
         res: DesignResult = design_exp(plant, xi0, w=cfg.w, mode=cfg.step, max_iter=cfg.max_iter,
                                        target_rho=cfg.target_rho, on_iteration=on_iteration,
-                                       history=list(history))
+                                       history=list(history), scale=scale)
     else:
         cfg = st.spec.h2.model_copy(update={k: v for k, v in overrides.items() if v is not None})
         res = design_h2(plant, xi0, w=cfg.w, max_iter=cfg.max_iter, target_h2=cfg.target_h2,
-                        on_iteration=on_iteration, history=list(history))
+                        on_iteration=on_iteration, history=list(history), scale=scale)
     res.initial = Evaluation.of(initial)
     res.iterations = history
     final = plant(res.xi)

@@ -1,4 +1,5 @@
-"""``bipedctl simulate``: walk the designed controller in the rigid hybrid model."""
+"""``bipedctl simulate``: walk the designed controller in the rigid hybrid model or on
+compliant (Hunt–Crossley + LuGre) ground."""
 
 from __future__ import annotations
 
@@ -12,15 +13,27 @@ import typer
 from bipedctl.cli.analyze import StudyArg
 from bipedctl.cli.common import console, handles_bad_input, write_atomic, write_json
 from bipedctl.cli.study import Study
+from bipedctl.config.contact import ContactSpec
 from bipedctl.config.errors import ConfigError
+from bipedctl.config.loader import load_spec
 from bipedctl.gait import load_gait
 from bipedctl.report.meta import provenance
-from bipedctl.sim import RigidSimulator, SimulationResult
+from bipedctl.sim import CompliantSimulator, RigidSimulator, SimulationResult
+
+MODELS = ("rigid", "compliant")
 
 
-def _setup(study: Path | None, controller: Path | None):
+def _contact(model: str, contact: Path | None) -> ContactSpec | None:
+    if model != "compliant":
+        return None
+    return load_spec(ContactSpec, contact) if contact else ContactSpec()
+
+
+def _setup(study: Path | None, controller: Path | None, model: str = "rigid", contact: Path | None = None):
     st = Study.open(study, controller)
     orbit = st.orbit_or_exit()
+    if model == "compliant":
+        return st, orbit, CompliantSimulator(st.model, orbit, st.layout, st.layout.xi0, _contact(model, contact))
     friction = load_gait(st.paths["gait"]).friction
     return st, orbit, RigidSimulator(st.model, orbit, st.layout, st.layout.xi0, friction=friction)
 
@@ -32,8 +45,8 @@ def _initial_state(st, orbit, perturb: float, rng) -> np.ndarray:
 
 
 def _trial(args) -> dict:
-    study, controller, steps, perturb, disturbance, seed = args
-    st, orbit, sim = _setup(study, controller)
+    study, controller, model, contact, steps, perturb, disturbance, seed = args
+    st, orbit, sim = _setup(study, controller, model, contact)
     rng = np.random.default_rng(seed)
     d = disturbance * rng.normal(size=(steps, st.model.n))
     r = sim.run(_initial_state(st, orbit, perturb, rng), steps, d)
@@ -54,6 +67,12 @@ def summary(st: Study, r: SimulationResult) -> dict:
         if angle in names:
             vals = tail[:, names.index(angle)]
             out[angle] = {"mean": float(vals.mean()), "max_abs": float(np.abs(vals).max())}
+    if "stride_change" in r.extras:  # compliant ground
+        change = r.extras["stride_change"]
+        d = change[change > 1e-12]
+        rate = float(np.exp(np.polyfit(np.arange(len(d)), np.log(d), 1)[0])) if len(d) >= 3 else float("nan")
+        out["contact"] = {"max_penetration_mm": 1e3 * r.extras["max_penetration"],
+                          "stride_change": change, "stride_change_decay_rate": rate}
     return out
 
 
@@ -61,7 +80,8 @@ def summary(st: Study, r: SimulationResult) -> dict:
 def simulate(study: StudyArg = None,
              controller: Annotated[Path | None, typer.Option(help="Controller YAML (a design's).")] = None,
              compare: Annotated[Path | None, typer.Option(help="Second controller, same disturbances.")] = None,
-             model: Annotated[str, typer.Option(help="Contact model: rigid.")] = "rigid",
+             model: Annotated[str, typer.Option(help="rigid (impacts) or compliant (LuGre ground).")] = "rigid",
+             contact: Annotated[Path | None, typer.Option(help="Contact YAML for --model compliant.")] = None,
              steps: Annotated[int, typer.Option(min=2)] = 100,
              perturb: Annotated[float, typer.Option(help="Std of the initial velocity perturbation.")] = 0.01,
              disturbance: Annotated[float, typer.Option(help="Std of d[k] on post-impact velocities.")] = 0.0,
@@ -69,18 +89,20 @@ def simulate(study: StudyArg = None,
              trials: Annotated[int, typer.Option(min=1, help="Monte Carlo seeds (parallel).")] = 1,
              out: Annotated[Path, typer.Option("--out")] = Path("out/simulate")) -> None:
     """Walk N steps from off the orbit; fall detection, per-stride distance and decay rate."""
-    if model != "rigid":
-        raise ConfigError("--model", "", f"unknown or not yet available contact model {model!r} "
-                          "(available: rigid)")
-    st, orbit, sim = _setup(study, controller)
+    if model not in MODELS:
+        raise ConfigError("--model", "", f"unknown contact model {model!r} (available: {', '.join(MODELS)})")
+    if contact and model != "compliant":
+        raise ConfigError("--contact", "", "a contact file needs --model compliant")
+    st, orbit, sim = _setup(study, controller, model, contact)
     rng = np.random.default_rng(seed)
     x0 = _initial_state(st, orbit, perturb, rng)
     d = disturbance * rng.normal(size=(steps, st.model.n))
     runs = {"controller": (controller, sim)}
     if compare:
-        runs["compare"] = (compare, _setup(study, compare)[2])
-    report: dict = {"model": model, "steps": steps, "perturb": perturb, "disturbance": disturbance,
-                    "seed": seed}
+        runs["compare"] = (compare, _setup(study, compare, model, contact)[2])
+    spec = _contact(model, contact)
+    report: dict = {"model": model, "contact": spec.model_dump() if spec else None, "steps": steps,
+                    "perturb": perturb, "disturbance": disturbance, "seed": seed}
     out.mkdir(parents=True, exist_ok=True)
     results = {}
     for label, (path, s) in runs.items():
@@ -91,7 +113,7 @@ def simulate(study: StudyArg = None,
         console.print(f"{label}: {r.reason} after {r.steps} steps; decay rate {r.decay_rate():.4f}; "
                       f"COM-velocity deviation mean {r.com_velocity_deviation.mean():.3e}")
     if trials > 1:
-        args = [(study, controller, steps, perturb, disturbance, seed + k) for k in range(trials)]
+        args = [(study, controller, model, contact, steps, perturb, disturbance, seed + k) for k in range(trials)]
         with ProcessPoolExecutor(max_workers=2) as pool:
             mc = list(pool.map(_trial, args))
         report["monte_carlo"] = {"trials": mc, "fall_rate": float(np.mean([t["fell"] for t in mc]))}

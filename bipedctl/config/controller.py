@@ -7,6 +7,10 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat
 
 Matrix = list[list[float]]
+Kind = Literal["H", "H_hat", "K1", "K2"]
+
+# the parameter blocks each family has (the paper's H_i, Ĥ_i of (17) or K_i1, K_i2 of (16))
+FAMILY_KINDS: dict[str, tuple[str, str]] = {"output_pd": ("H", "H_hat"), "state_feedback": ("K1", "K2")}
 
 
 class Strict(BaseModel):
@@ -14,24 +18,37 @@ class Strict(BaseModel):
 
 
 class PhaseBlocks(Strict):
-    """Explicit output matrices of one stance phase (override the initial choice)."""
+    """Explicit parameter blocks of one stance phase (override the initial choice)."""
 
     H: Matrix | None = None
     H_hat: Matrix | None = None
+    K1: Matrix | None = None
+    K2: Matrix | None = None
 
 
 class SubsystemController(Strict):
-    """Local law of subsystem i: y_i = H_i (q_i − q_d,i(θ)) + Ĥ_i (ψ_i − ψ_d,i(θ)),
-    u_i = u*_i(θ) − kp y_i − kd ẏ_i (the paper's (17)-(18) with D_i = I)."""
+    """Local law of subsystem i, fed only by x_i, θ, θ̇, ψ_i, ψ̇_i.
 
-    initial: Literal["shape_variables"] = "shape_variables"  # H_i selects the actuated joints
-    free: list[Literal["H", "H_hat"]] = ["H", "H_hat"]
+    output_pd (17)-(18) with D_i = I: y_i = H_i (q_i − q_d,i(θ)) + Ĥ_i (ψ_i − ψ_d,i(θ)),
+    u_i = u*_i(θ) − kp y_i − kd ẏ_i.
+    state_feedback (16): u_i = u*_i(θ) − K_i1 (x_i − x_d,i(θ)) − K_i2 (Ψ_i − Ψ_d,i(θ)), with
+    x_i = (q_i, q̇_i) and Ψ_i = (ψ_i, ψ̇_i); K_i1 is m_i × 2n_i, K_i2 is m_i × 2v_i.
+
+    ``coordinates``, ``actuators`` and ``global_variables`` default to the robot's subsystem of
+    the same name; give them to regroup (one subsystem with everything: the centralized law).
+    """
+
+    coordinates: list[str] | None = None
+    actuators: list[str] | None = None
+    global_variables: list[str] | None = None
+    initial: Literal["shape_variables"] = "shape_variables"  # outputs = the actuated joints
+    free: list[Kind] | None = None  # default: both blocks of the family
     free_phases: list[Literal["R", "L"]] = ["R", "L"]
     phases: dict[Literal["R", "L"], PhaseBlocks] = {}
 
 
 class ControllerSpec(Strict):
-    family: Literal["output_pd"] = "output_pd"
-    kp: PositiveFloat = 200.0
+    family: Literal["output_pd", "state_feedback"] = "output_pd"
+    kp: PositiveFloat = 200.0  # output_pd: the PD gains; state_feedback: the initial K_i1
     kd: PositiveFloat = 30.0
     subsystems: dict[str, SubsystemController] = Field(min_length=1)

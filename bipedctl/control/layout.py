@@ -1,8 +1,13 @@
 """One parameter layout ξ with stable names, e.g. ``R.prosthesis.H_hat[1,2]``.
 
-Per stance phase (R then L) and subsystem (spec order): the entries of H_i row by row,
-then those of Ĥ_i. Subsystem i's output is y_i = H_i (q_i − q_d,i(θ)) + Ĥ_i (ψ_i − ψ_d,i(θ)),
-dim y_i = number of its actuators, and its law u_i = u*_i(θ) − kp y_i − kd ẏ_i.
+Per stance phase (R then L) and subsystem (spec order) come the family's two blocks, each
+row by row: H_i then Ĥ_i (output_pd, (17)-(18)) or K_i1 then K_i2 (state_feedback, (16)).
+Both families are written as one law on the raw errors e = (q − q_d(θ), ψ − ψ_d(θ)) and a
+rate error ė: u = u*(θ) − K_q(ξ) e − K_v(ξ) ė, where
+- output_pd: K_q = kp Y, K_v = kd Y with Y = blockdiag[H_i, Ĥ_i], and ė = de/dt;
+- state_feedback: [K_q | K_v] are the columns of K_i1, K_i2 on positions and velocities, and
+  ė = (q̇ − q̇_d(θ), ψ̇ − ψ̇_d(θ)) with q̇_d, ψ̇_d the orbit's velocities at θ.
+K_q, K_v are block-structured by subsystem, which is the decentralization.
 """
 
 from __future__ import annotations
@@ -12,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bipedctl.config.controller import ControllerSpec
+from bipedctl.config.controller import FAMILY_KINDS, ControllerSpec
 from bipedctl.config.errors import ConfigError
 from bipedctl.config.loader import load_spec
 from bipedctl.model.robot import STANCES, RobotModel
@@ -23,55 +28,135 @@ def load_controller(path: str | Path) -> ControllerSpec:
 
 
 @dataclass(frozen=True)
+class LocalSignals:
+    """What subsystem i measures and drives: x_i = (q_i, q̇_i), ψ_i, and its actuators."""
+
+    name: str
+    coordinates: list[str]
+    actuators: list[str]
+    global_variables: list[str]
+
+
+@dataclass(frozen=True)
 class Block:
     phase: str
     subsystem: str
-    kind: str  # "H" or "H_hat"
+    kind: str  # "H", "H_hat", "K1" or "K2"
     shape: tuple[int, int]
     offset: int
     free: bool
+
+
+@dataclass(frozen=True)
+class Entry:
+    """Where ξ_k acts: ∂K_q/∂ξ_k = wq e_row e_colᵀ and ∂K_v/∂ξ_k = wv e_row e_colᵀ."""
+
+    phase: str
+    row: int  # actuator
+    col: int  # raw-error column: a coordinate, or n + a global variable
+    wq: float
+    wv: float
+
+
+def _resolve(model: RobotModel, spec: ControllerSpec, file: str) -> list[LocalSignals]:
+    robot_subs, n_act = model.spec.subsystems, set(model.actuators)
+    gv, out, owner, driver = model.global_variable_names, [], {}, {}
+    for name, sub in spec.subsystems.items():
+        key = f"subsystems.{name}"
+        base = robot_subs.get(name)
+        fields = {}
+        for f in ("coordinates", "actuators", "global_variables"):
+            val = getattr(sub, f)
+            if val is None and base is None:
+                raise ConfigError(file, key, f"the robot has no subsystem {name!r} (it has "
+                                  f"{sorted(robot_subs)}): give its coordinates and actuators")
+            fields[f] = list(val if val is not None else getattr(base, f))
+        for k, c in enumerate(fields["coordinates"]):
+            if c not in model.coordinates:
+                raise ConfigError(file, f"{key}.coordinates[{k}]", f"unknown coordinate {c!r}")
+            if c in owner:
+                raise ConfigError(file, f"{key}.coordinates[{k}]",
+                                  f"coordinate {c!r} already belongs to subsystem {owner[c]!r}")
+            owner[c] = name
+        for k, a in enumerate(fields["actuators"]):
+            if a not in n_act:
+                raise ConfigError(file, f"{key}.actuators[{k}]", f"{a!r} is not an actuated joint")
+            if a not in fields["coordinates"]:
+                raise ConfigError(file, f"{key}.actuators[{k}]",
+                                  f"actuator {a!r} is not one of this subsystem's coordinates")
+            driver[a] = name
+        for k, g in enumerate(fields["global_variables"]):
+            if g not in gv:
+                raise ConfigError(file, f"{key}.global_variables[{k}]", f"unknown global variable {g!r}")
+        kinds = FAMILY_KINDS[spec.family]
+        for k, kind in enumerate(sub.free or ()):
+            if kind not in kinds:
+                raise ConfigError(file, f"{key}.free[{k}]",
+                                  f"{kind!r} is not a block of family {spec.family} (it has {list(kinds)})")
+        for ph, blocks in sub.phases.items():
+            for kind in FAMILY_KINDS["output_pd"] + FAMILY_KINDS["state_feedback"]:
+                if getattr(blocks, kind) is not None and kind not in kinds:
+                    raise ConfigError(file, f"{key}.phases.{ph}.{kind}",
+                                      f"{kind!r} is not a block of family {spec.family} (it has {list(kinds)})")
+        out.append(LocalSignals(name, **fields))
+    missing = [a for a in model.actuators if a not in driver]
+    if missing:
+        raise ConfigError(file, "subsystems", f"actuators driven by no subsystem: {missing}")
+    return out
+
+
+def _initial(spec: ControllerSpec, loc: LocalSignals) -> dict[str, np.ndarray]:
+    """ξ⁰: the outputs are the actuated joints (shape variables), no global feedback."""
+    m_i, n_i, v_i = len(loc.actuators), len(loc.coordinates), len(loc.global_variables)
+    S = np.zeros((m_i, n_i))
+    for a, act in enumerate(loc.actuators):
+        S[a, loc.coordinates.index(act)] = 1.0
+    if spec.family == "output_pd":
+        return {"H": S, "H_hat": np.zeros((m_i, v_i))}
+    return {"K1": np.hstack([spec.kp * S, spec.kd * S]), "K2": np.zeros((m_i, 2 * v_i))}
 
 
 @dataclass
 class ControllerLayout:
     model: RobotModel
     spec: ControllerSpec
+    subsystems: list[LocalSignals]
     blocks: list[Block]
     xi0: np.ndarray
 
     @classmethod
     def build(cls, model: RobotModel, spec: ControllerSpec, file: str = "controller") -> ControllerLayout:
-        robot_subs = model.spec.subsystems
-        for name in spec.subsystems:
-            if name not in robot_subs:
-                raise ConfigError(file, f"subsystems.{name}", f"the robot has no subsystem {name!r} "
-                                  f"(it has {sorted(robot_subs)})")
+        subsystems = _resolve(model, spec, file)
+        kinds = FAMILY_KINDS[spec.family]
         blocks, values, off = [], [], 0
         for ph in STANCES:
-            for name, sub in spec.subsystems.items():
-                rs = robot_subs[name]
-                m_i, n_i, np_i = len(rs.actuators), len(rs.coordinates), len(rs.global_variables)
-                H0 = np.zeros((m_i, n_i))
-                for a, act in enumerate(rs.actuators):
-                    H0[a, rs.coordinates.index(act)] = 1.0
-                mats = {"H": H0, "H_hat": np.zeros((m_i, np_i))}
+            for loc in subsystems:
+                sub = spec.subsystems[loc.name]
+                mats = _initial(spec, loc)
                 given = sub.phases.get(ph)
-                for kind in ("H", "H_hat"):
+                free_kinds = kinds if sub.free is None else sub.free
+                for kind in kinds:
                     val = getattr(given, kind) if given else None
                     if val is not None:
                         arr = np.array(val, dtype=float)
                         if arr.shape != mats[kind].shape:
-                            raise ConfigError(file, f"subsystems.{name}.phases.{ph}.{kind}",
+                            raise ConfigError(file, f"subsystems.{loc.name}.phases.{ph}.{kind}",
                                               f"expected shape {mats[kind].shape}, got {arr.shape}")
                         mats[kind] = arr
                     shape = mats[kind].shape
                     if shape[0] * shape[1] == 0:
                         continue
-                    free = kind in sub.free and ph in sub.free_phases
-                    blocks.append(Block(ph, name, kind, shape, off, free))
+                    free = kind in free_kinds and ph in sub.free_phases
+                    blocks.append(Block(ph, loc.name, kind, shape, off, free))
                     values.append(mats[kind].ravel())
                     off += shape[0] * shape[1]
-        return cls(model, spec, blocks, np.concatenate(values))
+        layout = cls(model, spec, subsystems, blocks, np.concatenate(values))
+        layout._entries = layout._map_entries()
+        return layout
+
+    @property
+    def family(self) -> str:
+        return self.spec.family
 
     @property
     def names(self) -> list[str]:
@@ -83,34 +168,47 @@ class ControllerLayout:
         return np.array([b.offset + k for b in self.blocks if b.free
                          for k in range(b.shape[0] * b.shape[1])], dtype=int)
 
-    def output_matrix(self, xi: np.ndarray, phase: str) -> np.ndarray:
-        """The block-diagonal [H_i, Ĥ_i] acting on the raw errors (q − q_d; ψ − ψ_d) and
-        their rows mapped to the actuators: returns Y (m × (n + nψ)) with u_fb = −(kp Y e + kd Y ė)."""
-        model = self.model
-        n, gv = model.n, model.global_variable_names
-        Y = np.zeros((len(model.actuators), n + len(gv)))
-        for b in self.blocks:
-            if b.phase != phase:
-                continue
-            rs = model.spec.subsystems[b.subsystem]
-            rows = [model.actuators.index(a) for a in rs.actuators]
-            cols = (model.index(rs.coordinates) if b.kind == "H"
-                    else [n + gv.index(g) for g in rs.global_variables])
-            Y[np.ix_(rows, cols)] = xi[b.offset: b.offset + b.shape[0] * b.shape[1]].reshape(b.shape)
-        return Y
+    def local(self, name: str) -> LocalSignals:
+        return next(s for s in self.subsystems if s.name == name)
 
-    def output_matrix_derivative(self, k: int) -> tuple[str, int, int]:
-        """(phase, actuator row, raw-error column) that entry ξ_k of the layout occupies."""
+    def _map_entries(self) -> list[Entry]:
         model, n, gv = self.model, self.model.n, self.model.global_variable_names
+        kp, kd = self.spec.kp, self.spec.kd
+        out = []
         for b in self.blocks:
-            size = b.shape[0] * b.shape[1]
-            if b.offset <= k < b.offset + size:
-                i, j = divmod(k - b.offset, b.shape[1])
-                rs = model.spec.subsystems[b.subsystem]
-                col = (model.coordinates.index(rs.coordinates[j]) if b.kind == "H"
-                       else n + gv.index(rs.global_variables[j]))
-                return b.phase, model.actuators.index(rs.actuators[i]), col
-        raise IndexError(k)
+            loc = self.local(b.subsystem)
+            cols = ([model.coordinates.index(c) for c in loc.coordinates] if b.kind in ("H", "K1")
+                    else [n + gv.index(g) for g in loc.global_variables])
+            for i in range(b.shape[0]):
+                row = model.actuators.index(loc.actuators[i])
+                for j in range(b.shape[1]):
+                    if b.kind in ("H", "H_hat"):
+                        out.append(Entry(b.phase, row, cols[j], kp, kd))
+                    elif j < len(cols):
+                        out.append(Entry(b.phase, row, cols[j], 1.0, 0.0))
+                    else:
+                        out.append(Entry(b.phase, row, cols[j - len(cols)], 0.0, 1.0))
+        return out
+
+    @property
+    def parameter_scale(self) -> np.ndarray:
+        """The natural unit of each ξ_k, in which a BMI step measures ‖Δξ‖: 1 for the
+        dimensionless H_i, Ĥ_i; kp for a position gain and kd for a velocity gain of K_i1, K_i2."""
+        return np.array([1.0 if self.family == "output_pd" else e.wq * self.spec.kp + e.wv * self.spec.kd
+                         for e in self._entries])
+
+    def entry(self, k: int) -> Entry:
+        return self._entries[k]
+
+    def gains(self, xi: np.ndarray, phase: str) -> tuple[np.ndarray, np.ndarray]:
+        """K_q, K_v (m × (n + nψ)) of one stance phase: u_fb = −(K_q e + K_v ė)."""
+        shape = (len(self.model.actuators), self.model.n + len(self.model.global_variable_names))
+        Kq, Kv = np.zeros(shape), np.zeros(shape)
+        for k, e in enumerate(self._entries):
+            if e.phase == phase:
+                Kq[e.row, e.col] += e.wq * xi[k]
+                Kv[e.row, e.col] += e.wv * xi[k]
+        return Kq, Kv
 
     def named(self, xi: np.ndarray) -> dict[str, float]:
         return dict(zip(self.names, map(float, xi), strict=True))

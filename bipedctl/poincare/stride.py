@@ -1,15 +1,16 @@
 """Return map of the closed loop on the production RK4 grid.
 
 The controller of the production map is the first-order expansion of the θ-based law
-(17)-(18) about the reference carried on the same RK4 grid: at stage point z of the
-orbit, u = u*(θ(q)) − (kp Y E(z) + kd Y Ė(z)) (x − z), where E, Ė are the Jacobians of the
-raw output errors (q − q_d(θ), ψ − ψ_d(θ)) and their rates at z and Y = blockdiag[H_i, Ĥ_i]
-(ξ). It vanishes at every stage point of the orbit, so O is invariant for every ξ exactly
+((17)-(18) or (16)) about the reference carried on the same RK4 grid: at stage point z of
+the orbit, u = u*(θ(q)) − (K_q E(z) + K_v Ė(z)) (x − z), where E, Ė are the Jacobians of
+the raw errors (q − q_d(θ), ψ − ψ_d(θ)) and their rates at z, and K_q(ξ), K_v(ξ) are the
+layout's block-structured gains (kp Y, kd Y with Y = blockdiag[H_i, Ĥ_i] for output_pd).
+It vanishes at every stage point of the orbit, so O is invariant for every ξ exactly
 (Assumption 4), and its linearization is that of the θ-based law. The simulators use
 the nonlinear θ-based law instead and stay an independent check.
 
 Sensitivities: along the orbit nothing depends on ξ, so each stage Jacobian is
-J(ξ) = F0 + G U(ξ), affine in ξ with rank-one ∂J/∂ξ_k = −G[:, a] (kp E[b] + kd Ė[b]);
+J(ξ) = F0 + G U(ξ), affine in ξ with rank-one ∂J/∂ξ_k = −G[:, a] (wq E[b] + wv Ė[b]);
 differentiating the RK4 tangent recursion gives ∂Φ/∂ξ_k exactly for the discrete map. The
 guard adds the projection P = I − v h_xᵀ/(h_x v) (v = ∂x_end/∂τ of the last, variable
 step), which does not depend on ξ on the orbit, so ∂(PΦ)/∂ξ = P ∂Φ/∂ξ.
@@ -34,8 +35,10 @@ def _np(x) -> np.ndarray:
     return np.array(x, dtype=float)
 
 
-def _stage_functions(model: RobotModel, phase: PhaseOrbit) -> tuple[cs.Function, cs.Function]:
-    """ff(x) → (f, F0, G, E, Ė) at a stage point, and fcl(x, z, U) → ẋ of the production law."""
+def _stage_functions(model: RobotModel, phase: PhaseOrbit, rate: str) -> tuple[cs.Function, cs.Function]:
+    """ff(x) → (f, F0, G, E, Ė) at a stage point, and fcl(x, z, U) → ẋ of the production law.
+    Ė is the Jacobian of the rate error: de/dt (``rate="output"``) or, for state feedback,
+    (q̇ − q̇_d(θ), ψ̇ − ψ̇_d(θ)) (``rate="state"``)."""
     n, s, law = model.n, phase.stance, phase.law
     c = cs.DM(law.c)
     q, v = cs.MX.sym("q", n), cs.MX.sym("v", n)
@@ -58,7 +61,11 @@ def _stage_functions(model: RobotModel, phase: PhaseOrbit) -> tuple[cs.Function,
     zero_q, zero_p = cs.MX.zeros(n, n), cs.MX.zeros(psi.shape[0], n)
     E = cs.vertcat(cs.horzcat(rows_q[0], zero_q), cs.horzcat(rows_p[0], zero_p))
     # ∂/∂q of ė = q̇ − q_d'(θ)θ̇ is −q_d''(θ) θ̇ cᵀ = −(q̈θ̇ − q̇θ̈)/θ̇² cᵀ (likewise for ψ)
-    Ed = cs.vertcat(cs.horzcat(-rows_q[1], rows_q[0]), cs.horzcat(rows_p[1], rows_p[0]))
+    if rate == "output":
+        Ed = cs.vertcat(cs.horzcat(-rows_q[1], rows_q[0]), cs.horzcat(rows_p[1], rows_p[0]))
+    else:  # ∂/∂q of q̇ − q̇_d(θ) is −q̇_d'(θ) cᵀ = −(q̈/θ̇) cᵀ on the orbit (likewise for ψ̇)
+        Ed = cs.vertcat(cs.horzcat(-(a / th_d) @ c.T, cs.MX.eye(n)),
+                        cs.horzcat(Jpv_q - (psi_dd / th_d) @ c.T, Jp))
     ff = cs.Function("stage_data", [x], [f, F0, G, E, Ed])
     z = cs.MX.sym("z", 2 * n)
     U = cs.MX.sym("U", len(model.actuators), 2 * n)
@@ -73,7 +80,8 @@ class StancePhase:
     def __init__(self, model: RobotModel, phase: PhaseOrbit, layout: ControllerLayout) -> None:
         self.model, self.phase, self.layout = model, phase, layout
         self.stance, n, N, h = phase.stance, model.n, phase.steps, phase.h
-        self._ff, self._fcl = _stage_functions(model, phase)
+        rate = "output" if layout.family == "output_pd" else "state"
+        self._ff, self._fcl = _stage_functions(model, phase, rate)
         self.ff = lambda x: _np(self._ff(x)[0]).ravel()
         z = np.zeros((N, 4, 2 * n))
         data = {k: [] for k in ("F0", "G", "E", "Ed")}
@@ -104,9 +112,8 @@ class StancePhase:
     # -- closed-loop feedback matrices -------------------------------------------------
     def feedback(self, xi: np.ndarray) -> np.ndarray:
         """U(ξ) at every stage: (N, 4, m, 2n)."""
-        Y = self.layout.output_matrix(xi, self.stance)
-        kp, kd = self.layout.spec.kp, self.layout.spec.kd
-        return -(kp * np.einsum("me,nsex->nsmx", Y, self.E) + kd * np.einsum("me,nsex->nsmx", Y, self.Ed))
+        Kq, Kv = self.layout.gains(xi, self.stance)
+        return -(np.einsum("me,nsex->nsmx", Kq, self.E) + np.einsum("me,nsex->nsmx", Kv, self.Ed))
 
     def _end_velocity(self) -> np.ndarray:
         """v = ∂x_end/∂τ of the last RK4 step at τ = h, feedforward (exact for the map)."""
@@ -127,17 +134,18 @@ class StancePhase:
         nx, h, N = 2 * self.model.n, self.phase.h, self.phase.steps
         U = self.feedback(xi)
         J = self.F0 + np.einsum("nsxm,nsmy->nsxy", self.G, U)
-        kp, kd = self.layout.spec.kp, self.layout.spec.kd
-        idx = [self.layout.output_matrix_derivative(int(k)) for k in params]
-        acts = np.array([a for _, a, _ in idx], dtype=int)
-        cols = np.array([b for _, _, b in idx], dtype=int)
+        entries = [self.layout.entry(int(k)) for k in params]
+        acts = np.array([e.row for e in entries], dtype=int)
+        cols = np.array([e.col for e in entries], dtype=int)
+        wq = np.array([e.wq for e in entries])[:, None]
+        wv = np.array([e.wv for e in entries])[:, None]
         I = np.eye(nx)
         Phi = np.eye(nx)
         Psi = np.zeros((len(params), nx, nx))
         for k in range(N):
             J1, J2, J3, J4 = J[k]
             g = self.G[k][:, :, acts].transpose(0, 2, 1)  # (4, P, nx)
-            w = -(kp * self.E[k][:, cols] + kd * self.Ed[k][:, cols])  # (4, P, nx)
+            w = -(wq * self.E[k][:, cols] + wv * self.Ed[k][:, cols])  # (4, P, nx)
             dJ = g[:, :, :, None] * w[:, :, None, :]  # (4, P, nx, nx)
             K1 = J1
             K2 = J2 @ (I + h / 2 * K1)
@@ -232,7 +240,7 @@ class PoincarePlant:
     def full_jacobians(self, xi: np.ndarray):
         """DP, B, ∂DP/∂ξ_k, ∂B/∂ξ_k in full coordinates, k over the free entries."""
         free = self.free
-        ph_of = np.array([self.layout.output_matrix_derivative(int(k))[0] for k in free])
+        ph_of = np.array([self.layout.entry(int(k)).phase for k in free])
         DR, dDR = self.phases["R"].jacobian(xi, free[ph_of == "R"])
         DL, dDL = self.phases["L"].jacobian(xi, free[ph_of == "L"])
         _, J_RL = self.impact("R", self.x_star)

@@ -1,5 +1,6 @@
 """Simulators that check a design beyond its linearization (independent of the Poincaré code)."""
 
+from bipedctl.sim.compliant import CompliantSimulator
 from bipedctl.sim.rigid import RigidSimulator, SimulationResult
 
-__all__ = ["RigidSimulator", "SimulationResult"]
+__all__ = ["CompliantSimulator", "RigidSimulator", "SimulationResult"]

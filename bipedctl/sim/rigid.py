@@ -1,8 +1,8 @@
 """Rigid-impact hybrid simulation with the nonlinear θ-based decentralized law.
 
-The law is the paper's (17)-(18): for every subsystem i,
-y_i = H_i (q_i − q_d,i(θ)) + Ĥ_i (ψ_i − ψ_d,i(θ)), u_i = u*_i(θ) − kp y_i − kd ẏ_i, with q_d(θ),
-ψ_d(θ) cubic splines through the orbit's nodes and u*(θ) the orbit's Bézier law. It is
+The law is the paper's (17)-(18) (for every subsystem i, y_i = H_i (q_i − q_d,i(θ)) +
+Ĥ_i (ψ_i − ψ_d,i(θ)), u_i = u*_i(θ) − kp y_i − kd ẏ_i) or the state feedback (16), with the
+references cubic splines through the orbit's nodes and u*(θ) the orbit's Bézier law. It is
 integrated by an adaptive Runge–Kutta method with event location on the guard, so it shares
 neither the integrator nor the controller implementation of the Poincaré stage.
 """
@@ -14,11 +14,11 @@ from dataclasses import dataclass, field
 import casadi as cs
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.interpolate import CubicSpline
 
 from bipedctl.control.layout import ControllerLayout
 from bipedctl.gait.orbit import Orbit
 from bipedctl.model.robot import OTHER, RobotModel
+from bipedctl.sim.law import PhaseLaw
 
 
 @dataclass
@@ -32,6 +32,7 @@ class SimulationResult:
     times: list[np.ndarray] = field(default_factory=list)
     states: list[np.ndarray] = field(default_factory=list)
     stances: list[str] = field(default_factory=list)
+    extras: dict = field(default_factory=dict)  # simulator-specific figures (e.g. penetration)
 
     def decay_rate(self, skip: int = 1) -> float:
         """Per-stride contraction fitted to log ‖x_k − x*‖ (nan if too few samples)."""
@@ -42,46 +43,13 @@ class SimulationResult:
         return float(np.exp(np.polyfit(np.arange(len(d)), np.log(d), 1)[0]))
 
 
-class _PhaseLaw:
-    """u(x) of one stance phase as one CasADi function: q_d(θ), ψ_d(θ) are cubic B-splines
-    through the orbit's nodes (casadi ``interpolant``), differentiated in θ by AD."""
-
-    def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout, stance: str, xi):
-        ph = orbit.phase(stance)
-        n = model.n
-        theta = ph.theta()
-        psi_nodes = np.array([np.array(model["global_variables"](ph.nodes[:n, k])).ravel()
-                              for k in range(ph.steps + 1)])
-        desired = np.hstack([ph.nodes[:n].T, psi_nodes])  # (N+1, n + nψ)
-        # casadi's B-spline does not extrapolate smoothly, and perturbed steps leave the
-        # orbit's θ range: extend the data by the cubic spline's own extrapolation
-        span, pad = theta[-1] - theta[0], 40
-        ext = np.concatenate([theta[0] - span * np.arange(pad, 0, -1) / ph.steps, theta,
-                              theta[-1] + span * np.arange(1, pad + 1) / ph.steps])
-        data = CubicSpline(theta, desired)(ext)
-        spline = cs.interpolant(f"desired_{stance}", "bspline", [ext], data.ravel(order="C"))
-        q, v = cs.MX.sym("q", n), cs.MX.sym("v", n)
-        th = cs.MX.sym("th")
-        d_of = cs.Function("d", [th], [spline(th)])
-        dd_of = cs.Function("dd", [th], [cs.jacobian(spline(th), th)])
-        c = cs.DM(ph.law.c)
-        theta_q, theta_v = cs.dot(c, q), cs.dot(c, v)
-        psi = model["global_variables"](q)
-        psi_v = cs.jtimes(psi, q, v) if psi.shape[0] else psi
-        e = cs.vertcat(q, psi) - d_of(theta_q)
-        ed = cs.vertcat(v, psi_v) - dd_of(theta_q) * theta_v
-        Y = cs.DM(layout.output_matrix(xi, stance))
-        u = ph.law(q) - layout.spec.kp * (Y @ e) - layout.spec.kd * (Y @ ed)
-        self.fn = cs.Function(f"law_{stance}", [cs.vertcat(q, v)], [u])
-
-
 class RigidSimulator:
     """Two-phase closed loop, many steps, disturbances on the post-impact velocities."""
 
     def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout, xi: np.ndarray,
                  friction: float = 0.6, min_hip_height: float = 0.5, rtol: float = 1e-8) -> None:
         self.model, self.orbit, self.friction = model, orbit, friction
-        self.laws = {s: _PhaseLaw(model, orbit, layout, s, xi) for s in ("R", "L")}
+        self.laws = {s: PhaseLaw(model, orbit, layout, s, xi) for s in ("R", "L")}
         self.min_hip_height, self.rtol = min_hip_height, rtol
         self.x_star = orbit.x_star
         self.v_star = self._vcom("R", self.x_star)

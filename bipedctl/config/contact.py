@@ -1,0 +1,34 @@
+"""Compliant ground contact: Hunt–Crossley normal force and normalized LuGre friction."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, model_validator
+
+
+class ContactSpec(BaseModel):
+    """Per foot point, with penetration δ = max(0, −p_z):
+    F_n = max(0, k δ^e (1 + b δ̇)) (Hunt–Crossley), and LuGre friction with bristle state z
+    ż = v − σ0 |v| z / g(v), g(v) = µ_c + (µ_s − µ_c) exp(−(|v|/v_s)²),
+    F_t = −F_n (σ0 z + σ1 ż + σ2 v), v the foot's tangential velocity."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    stiffness: PositiveFloat = 1.0e7  # k [N/m^e]: ~1.7 mm static penetration at 75 kg
+    exponent: float = Field(1.5, ge=1.0, le=2.0)  # e
+    damping: float = Field(5.0, ge=0)  # b [s/m]
+    mu_static: PositiveFloat = 0.8  # µ_s
+    mu_coulomb: PositiveFloat = 0.6  # µ_c
+    stribeck_velocity: PositiveFloat = 0.01  # v_s [m/s]
+    sigma0: PositiveFloat = 1000.0  # bristle stiffness per unit normal force [1/m]
+    sigma1: float = Field(20.0, ge=0)  # bristle damping [s/m] (ζ ≈ 1 at σ0 = 1000)
+    sigma2: float = Field(0.0, ge=0)  # viscous friction [s/m]
+    switch_force: float = Field(0.2, gt=0, lt=1)  # swing-foot F_n / body weight that switches stance
+    rtol: PositiveFloat = 1e-6
+    atol: PositiveFloat = 1e-7
+    control_period: PositiveFloat = 1e-3  # [s] the stance switch is checked at this rate
+
+    @model_validator(mode="after")
+    def _friction_order(self) -> ContactSpec:
+        if self.mu_coulomb > self.mu_static:
+            raise ValueError("mu_coulomb must not exceed mu_static")
+        return self

@@ -1,0 +1,166 @@
+"""Compliant-contact simulation: the floating-base model with both feet on a Hunt–Crossley +
+LuGre ground, integrated as a stiff ODE by CVODES (BDF, exact Jacobian by AD).
+
+Nothing here is instantaneous: the swing foot's touchdown is a short stiff transient, both
+feet carry load for a while (double support), and the controller switches from the stance-s
+law to the other one when the swing foot's normal force exceeds ``switch_force`` × body
+weight, checked once per ``control_period`` as a sampled controller would. The laws are the
+same nonlinear θ-based ones as in the rigid simulator, fed with the body-part coordinates
+q = q_e[n_t:], which do not depend on which foot is down.
+"""
+
+from __future__ import annotations
+
+import casadi as cs
+import numpy as np
+
+from bipedctl.config.contact import ContactSpec
+from bipedctl.control.layout import ControllerLayout
+from bipedctl.gait.orbit import Orbit
+from bipedctl.model.robot import OTHER, RobotModel
+from bipedctl.sim.law import PhaseLaw
+from bipedctl.sim.rigid import SimulationResult
+
+
+def contact_force(c: ContactSpec, p, v, z):
+    """Force on a foot point at p with velocity v and bristle state z (2,), and ż."""
+    delta = cs.fmax(0, -p[2])
+    fn = cs.fmax(0, c.stiffness * delta**c.exponent * (1 - c.damping * v[2]))
+    vt = v[:2]
+    speed = cs.sqrt(cs.sumsqr(vt) + 1e-8)  # |v|, smoothed at 0 (1e-4 m/s)
+    g = c.mu_coulomb + (c.mu_static - c.mu_coulomb) * cs.exp(-(speed / c.stribeck_velocity) ** 2)
+    zd = vt - c.sigma0 * speed / g * z
+    ft = -fn * (c.sigma0 * z + c.sigma1 * zd + c.sigma2 * vt)
+    return cs.vertcat(ft, fn), zd
+
+
+class CompliantSimulator:
+    """The closed loop on compliant ground, N steps, disturbances at the L→R switches."""
+
+    def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout, xi: np.ndarray,
+                 contact: ContactSpec | None = None, min_hip_height: float = 0.5,
+                 chunk: float = 0.05, laws: dict[str, cs.Function] | None = None) -> None:
+        """``laws`` (stance → u(x)) replaces the designed θ-based laws, e.g. for a drop test."""
+        self.model, self.orbit, self.contact = model, orbit, contact or ContactSpec()
+        c = self.contact
+        m, n, nt = model, model.n, model.n_translation
+        ne = n + nt
+        self.n, self.nt, self.ne = n, nt, ne
+        self.weight = model.total_mass * model.spec.gravity
+        self.min_hip_height, self.T = min_hip_height, orbit.T
+        self.x_star = orbit.x_star
+        laws = laws or {s: PhaseLaw(model, orbit, layout, s, xi).fn for s in ("R", "L")}
+        X = cs.MX.sym("X", 2 * ne + 4)
+        qe, qde, z = X[:ne], X[ne:2 * ne], X[2 * ne:]
+        stance = cs.MX.sym("left_stance")  # 0: right-stance law, 1: left-stance law
+        x = cs.vertcat(qe[nt:], qde[nt:])
+        u = cs.if_else(stance < 0.5, laws["R"](x), laws["L"](x))
+        feet = m["feet_ext"](qe)
+        jac = m["foot_jacobians_ext"](qe)
+        Se = np.zeros((ne, len(m.actuators)))
+        Se[nt:] = m.input_matrix
+        gen, zds, fns = cs.DM(Se) @ u - m["bias_ext"](qe, qde), [], []
+        for k in range(2):  # right, left
+            F, zd = contact_force(c, feet[k], jac[k] @ qde, z[2 * k: 2 * k + 2])
+            gen += jac[k].T @ F
+            zds.append(zd)
+            fns.append(F[2])
+        qdd = cs.solve(m["mass_matrix_ext"](qe), gen)
+        ode = cs.vertcat(qde, qdd, *zds)
+        self.control_period = c.control_period
+        k_per = max(1, round(chunk / c.control_period))
+        grid = c.control_period * np.arange(1, k_per + 1)
+        self.chunk = float(grid[-1])
+        opts = {"abstol": c.atol, "reltol": c.rtol, "max_num_steps": 100000}
+        self.F = cs.integrator("compliant", "cvodes", {"x": X, "p": stance, "ode": ode}, 0.0, grid, opts)
+        vcom = cs.jacobian(m["com_ext"](qe), X) @ cs.vertcat(qde, cs.MX.zeros(ne + 4))
+        # per grid point: F_n right, F_n left, base height, penetration; COM velocity
+        pen = cs.fmax(0, -cs.fmin(feet[0][2], feet[1][2]))
+        self.monitor = cs.Function("monitor", [X], [cs.vertcat(fns[0], fns[1], qe[nt - 1], pen), vcom]
+                                   ).map(k_per)
+        self.v_star = np.array(m["com_R"](self.x_star[:n], self.x_star[n:])[1]).ravel()
+
+    def initial_state(self, x0: np.ndarray) -> np.ndarray:
+        """x0 on S_{R→L} (pinned, right foot at the origin) lowered by the static penetration
+        of the whole weight on one foot; bristles relaxed."""
+        n, nt = self.n, self.nt
+        qe, qde = (np.array(a).ravel() for a in self.model["base_R"](x0[:n], x0[n:]))
+        c = self.contact
+        qe[nt - 1] -= (self.weight / c.stiffness) ** (1 / c.exponent)
+        return np.concatenate([qe, qde, np.zeros(4)])
+
+    def integrate(self, X: np.ndarray, duration: float, stance: str = "R") -> tuple[np.ndarray, np.ndarray]:
+        """States and monitor rows (F_n right, F_n left, base height, penetration) on the
+        control-period grid over ``duration`` (whole chunks), one stance law throughout."""
+        states, mons = [], []
+        for _ in range(max(1, round(duration / self.chunk))):
+            out = np.array(self.F(x0=X, p=float(stance == "L"))["xf"])
+            states.append(out)
+            mons.append(np.array(self.monitor(out)[0]))
+            X = out[:, -1]
+        return np.hstack(states), np.hstack(mons)
+
+    def pinned(self, X: np.ndarray) -> np.ndarray:
+        ne, nt = self.ne, self.nt
+        return np.concatenate([X[nt:ne], X[ne + nt: 2 * ne]])
+
+    def run(self, x0: np.ndarray | None = None, steps: int = 100, disturbances: np.ndarray | None = None,
+            keep_trajectories: bool = False, progress=None) -> SimulationResult:
+        """Start at x0 (default x*) in right stance as the left foot touches down."""
+        ne, nt = self.ne, self.nt
+        X = self.initial_state(self.x_star if x0 is None else np.asarray(x0, dtype=float))
+        stance, t, t_switch, done = "R", 0.0, -np.inf, 0  # the first switch is the touchdown at t = 0
+        samples, ts, xs, stances, reason = [self.pinned(X)], [], [], [], "completed"
+        seg_t, seg_x = [0.0], [self.pinned(X)]
+        max_pen, vcoms = 0.0, []
+        while done < steps:
+            try:
+                out = np.array(self.F(x0=X, p=float(stance == "L"))["xf"])
+            except RuntimeError as err:  # CVODES gives up on a state that has blown up
+                reason = f"fell: the integrator failed ({str(err).splitlines()[-1][-60:]})"
+                break
+            mon, vcom = (np.array(a) for a in self.monitor(out))
+            max_pen = max(max_pen, float(mon[3].max()))
+            swing_force = mon[1 if stance == "R" else 0]
+            grid_t = t + self.control_period * np.arange(1, out.shape[1] + 1)
+            low = np.flatnonzero(mon[2] < self.min_hip_height)
+            ready = (grid_t - t_switch > 0.4 * self.T) & (swing_force > self.contact.switch_force * self.weight)
+            hit = np.flatnonzero(ready)
+            j = out.shape[1] - 1
+            if low.size and (not hit.size or low[0] <= hit[0]):
+                j, reason = int(low[0]), "fell: hip too low"
+            elif hit.size:
+                j = int(hit[0])
+            X, t = out[:, j].copy(), float(grid_t[j])
+            if keep_trajectories:
+                seg_t.extend(grid_t[: j + 1])
+                seg_x.extend(self.pinned(out[:, i]) for i in range(j + 1))
+            if reason != "completed":
+                break
+            if hit.size:
+                new = OTHER[stance]
+                if keep_trajectories:
+                    ts.append(np.array(seg_t))
+                    xs.append(np.array(seg_x).T)
+                    stances.append(stance)
+                    seg_t, seg_x = [t], [self.pinned(X)]
+                if new == "L":
+                    samples.append(self.pinned(X))
+                    vcoms.append(vcom[:, j])
+                elif disturbances is not None:
+                    X[ne + nt: 2 * ne] += disturbances[done // 2]
+                stance, t_switch, done = new, t, done + 1
+                if progress:
+                    progress(done)
+            elif t - max(t_switch, 0.0) > 3 * self.T:
+                reason = "fell: no stance switch within the time limit"
+                break
+        samples = np.array(samples)
+        dist = np.linalg.norm(samples - self.x_star, axis=1)
+        dv = np.array([np.linalg.norm(v - self.v_star) for v in vcoms]) if vcoms else np.zeros(0)
+        # the compliant gait's own periodic orbit is not the rigid x*: its convergence shows in
+        # the stride-to-stride change of the samples at the R→L switches
+        # (samples[1] is the first touchdown, 1 ms after the start: not a full stride)
+        change = np.linalg.norm(np.diff(samples[2:], axis=0), axis=1) if len(samples) > 3 else np.zeros(0)
+        extras = {"max_penetration": max_pen, "stride_change": change}
+        return SimulationResult(done, reason != "completed", reason, samples, dist, dv, ts, xs, stances, extras)

@@ -1,0 +1,96 @@
+"""The compliant-contact simulator: contact physics (drop test) and a stabilized planar design
+walking on LuGre ground with non-instantaneous double support."""
+
+import json
+
+import numpy as np
+import pytest
+from test_pipeline_planar import STUDY
+from typer.testing import CliRunner
+
+from bipedctl.bmi import design_exp
+from bipedctl.cli.main import app
+from bipedctl.config.contact import ContactSpec
+from bipedctl.poincare import PoincarePlant
+from bipedctl.sim import CompliantSimulator
+from bipedctl.sim.law import posture_law
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def robust_design(study, orbit):
+    plant = PoincarePlant(study.model, orbit, study.layout)
+    res = design_exp(plant, study.layout.xi0, w=0.1, max_iter=15, target_rho=0.4)
+    assert res.status == "converged"
+    return res
+
+
+def test_drop_test_settles_at_millimetre_penetration(study, orbit):
+    """Straight legs held by a passive spring–damper law, dropped from 2 cm: the stored energy
+    (T + V + joint springs + contact springs) never increases, and the robot comes to rest on
+    both feet with each carrying half the weight at the static Hunt–Crossley penetration."""
+    m, c = study.model, ContactSpec()
+    kp, kd = 2000.0, 50.0
+    law = posture_law(m, np.zeros(m.n), kp, kd)
+    sim = CompliantSimulator(m, orbit, study.layout, study.layout.xi0, c, laws={"R": law, "L": law})
+    nt, ne = m.n_translation, m.n_ext
+    qe = np.zeros(ne)
+    foot_z = float(np.array(m["feet_ext"](qe)[0])[2, 0])
+    qe[nt - 1] = -foot_z + 0.02
+    X0 = np.concatenate([qe, np.zeros(ne + 4)])
+    states, mon = sim.integrate(X0, 2.0)
+
+    def stored(X):
+        T, V = (float(a) for a in m["energy_ext"](X[:ne], X[ne:2 * ne]))
+        joints = m.input_matrix.T @ X[nt:ne]
+        feet = np.array([float(np.array(p)[2, 0]) for p in m["feet_ext"](X[:ne])])
+        pen = np.maximum(0, -feet)
+        return T + V + 0.5 * kp * joints @ joints + np.sum(c.stiffness * pen ** (c.exponent + 1) / (c.exponent + 1))
+
+    E = np.array([stored(states[:, k]) for k in range(0, states.shape[1], 5)])
+    assert np.all(np.diff(E) < 1e-3)  # passive: no energy created (to integration tolerance)
+    assert E[-1] < E[0] - 0.9 * m.total_mass * m.spec.gravity * 0.02  # the fall's energy is gone
+    np.testing.assert_allclose(mon[:2, -1], sim.weight / 2, rtol=1e-4)
+    expected = (sim.weight / 2 / c.stiffness) ** (1 / c.exponent)
+    assert mon[3, -1] == pytest.approx(expected, rel=1e-3) and 0.5e-3 < expected < 5e-3
+    assert np.abs(states[ne:2 * ne, -1]).max() < 1e-6
+
+
+def test_stabilized_planar_design_walks_on_compliant_ground(study, orbit, robust_design):
+    sim = CompliantSimulator(study.model, orbit, study.layout, robust_design.xi)
+    r = sim.run(steps=24, keep_trajectories=True)
+    assert not r.fell and r.steps == 24, r.reason
+    # double support lasts: both feet loaded for several control periods after each switch
+    assert 0.5e-3 < r.extras["max_penetration"] < 1e-2
+    # the stride-to-stride change settles instead of growing
+    change = r.extras["stride_change"]
+    assert change[-3:].max() < change[:3].max()
+    durations = [t[-1] - t[0] for t in r.times[1:]]
+    assert all(0.7 * orbit.T < d < 1.3 * orbit.T for d in durations)
+
+
+def test_simulate_cli_compliant(cache, tmp_path, robust_design, study):
+    import yaml
+
+    from bipedctl.cli.design import controller_yaml
+
+    ctrl = tmp_path / "controller.yaml"
+    ctrl.write_text(controller_yaml(study.layout, robust_design.xi))
+    contact = tmp_path / "contact.yaml"
+    contact.write_text(yaml.safe_dump({"stiffness": 2.0e7, "switch_force": 0.3}))
+    out = tmp_path / "sim"
+    res = runner.invoke(app, ["simulate", str(STUDY), "--controller", str(ctrl), "--model", "compliant",
+                              "--contact", str(contact), "--steps", "6", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    s = json.loads((out / "summary.json").read_text())
+    assert s["contact"]["stiffness"] == 2.0e7 and s["controller"]["steps_completed"] == 6
+    assert 0.3 < s["controller"]["contact"]["max_penetration_mm"] < 10
+    for bad, key in (("mu_coulomb: 0.9\nmu_static: 0.8\n", "mu_coulomb"), ("stifness: 1\n", "stifness"),
+                     ("stiffness: -1\n", "stiffness")):
+        contact.write_text(bad)
+        o = tmp_path / "bad"
+        res = runner.invoke(app, ["simulate", str(STUDY), "--controller", str(ctrl), "--model", "compliant",
+                                  "--contact", str(contact), "--out", str(o)])
+        assert res.exit_code == 2 and key in res.output and "Traceback" not in res.output
+        assert not o.exists()
