@@ -50,6 +50,7 @@ class IterationRecord:
     bmi_seconds: float
     seconds: float
     step_scale: float = 1.0  # fraction of Δξ* accepted by the real-ρ backtracking
+    certificate: dict | None = None  # Theorem 2/3's conditions at the iterate (``certify``)
 
 
 @dataclass
@@ -70,21 +71,23 @@ class DesignResult:
 
 
 Callback = Callable[[IterationRecord, np.ndarray], None]
+Certifier = Callable[[np.ndarray, np.ndarray, float], dict]  # (ξ^ℓ, Δξ*, µ*) ↦ report
 
 
 def _record(k: int, lin: Linearization, step: StepResult, t0: float,
-            scale: float = 1.0) -> IterationRecord:
+            scale: float = 1.0, certificate: dict | None = None) -> IterationRecord:
     ev = Evaluation.of(lin)
     return IterationRecord(k, ev.spectral_radius, ev.eigenvalues, ev.h2_norm,
                            scale * step.step_norm, step.mu, step.eta, step.rho_hat,
                            step.objective, step.solver_status, step.iterations, step.seconds,
-                           time.perf_counter() - t0, scale)
+                           time.perf_counter() - t0, scale, certificate)
 
 
 def _accept(records: list[IterationRecord], lin: Linearization, step: StepResult, t0: float,
-            scale: float, xi: np.ndarray, on_iteration: Callback | None) -> IterationRecord:
+            scale: float, xi: np.ndarray, on_iteration: Callback | None,
+            certificate: dict | None = None) -> IterationRecord:
     """Record an accepted iteration and report it (the checkpoint hook)."""
-    rec = _record(len(records) + 1, lin, step, t0, scale)
+    rec = _record(len(records) + 1, lin, step, t0, scale, certificate)
     records.append(rec)
     if on_iteration:
         on_iteration(rec, xi.copy())
@@ -113,11 +116,12 @@ def _backtrack(plant: Plant, xi: np.ndarray, dxi: np.ndarray,
 def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "relaxed",
                max_iter: int = 10, target_rho: float = 1.0, solver: ExpStepSolver | None = None,
                on_iteration: Callback | None = None, history: list[IterationRecord] | None = None,
-               scale: np.ndarray | None = None) -> DesignResult:
+               scale: np.ndarray | None = None, certify: Certifier | None = None) -> DesignResult:
     """Exponential design (Section IV): iterate until ρ(A(ξ)) < target_rho.
 
     ``history`` resumes an interrupted run whose last iterate is ``xi0``; ``scale`` (one
-    positive number per free parameter) sets the units of ‖Δξ‖ in the step (25).
+    positive number per free parameter) sets the units of ‖Δξ‖ in the step (25);
+    ``certify`` evaluates Theorem 2 at every iterate (see :mod:`bipedctl.bmi.certify`).
     """
     xi = np.array(xi0, dtype=float)
     d = np.ones(len(plant.free)) if scale is None else np.asarray(scale, dtype=float)
@@ -135,12 +139,13 @@ def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "re
         if not np.all(np.isfinite(step.dxi)) or step.objective >= -w * (1 - rho0**2) - 1e-12:
             reason = f"BMI step failed ({step.solver_status}): no improvement of the linearized model"
             break
+        cert = certify(xi, d * step.dxi, step.mu) if certify else None
         found = _backtrack(plant, xi, d * step.dxi, lambda ln, r=rho0: spectral_radius(ln.A) < r)
         if found is None:
             reason = "no fraction of the BMI step decreases the real spectral radius"
             break
         xi, lin, scale = found
-        rec = _accept(records, lin, step, t0, scale, xi, on_iteration)
+        rec = _accept(records, lin, step, t0, scale, xi, on_iteration, cert)
         if rec.spectral_radius < target_rho:
             status, reason = "converged", f"ρ(A) = {rec.spectral_radius:.4f} < {target_rho}"
     return DesignResult("exp", status, reason, initial, Evaluation.of(lin), xi, records, mode)
@@ -149,10 +154,11 @@ def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "re
 def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 3,
               target_h2: float | None = None, rel_tol: float = 1e-3,
               solver: H2StepSolver | None = None, on_iteration: Callback | None = None,
-              history: list[IterationRecord] | None = None, scale: np.ndarray | None = None) -> DesignResult:
+              history: list[IterationRecord] | None = None, scale: np.ndarray | None = None,
+              certify: Certifier | None = None) -> DesignResult:
     """H2 design (Section V) from an exponentially stable ξ⁰: decrease ‖T_dc‖_H2 while the
     real model stays stable; stop at the target, on stagnation or after max_iter steps.
-    ``scale`` as in :func:`design_exp`."""
+    ``scale`` as in :func:`design_exp`; ``certify`` evaluates Theorem 3 at every iterate."""
     xi = np.array(xi0, dtype=float)
     d = np.ones(len(plant.free)) if scale is None else np.asarray(scale, dtype=float)
     lin = plant(xi)
@@ -173,6 +179,7 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
         if not np.all(np.isfinite(step.dxi)) or step.rho_hat >= 1:
             status, reason = "not_converged", f"H2 step failed ({step.solver_status})"
             break
+        cert = certify(xi, d * step.dxi, step.mu) if certify else None
         found = _backtrack(plant, xi, d * step.dxi, lambda ln, hb=h_before: h2_norm(ln.A, ln.B, ln.C) < hb)
         if found is None:
             reason = "no fraction of the H2 step decreases the real H2 norm; kept the last design"
@@ -180,7 +187,7 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
                 status = "not_converged"
             break
         xi, lin, scale = found
-        rec = _accept(records, lin, step, t0, scale, xi, on_iteration)
+        rec = _accept(records, lin, step, t0, scale, xi, on_iteration, cert)
         if h_before - rec.h2_norm < rel_tol * h_before:
             reason = "H2 norm stagnated"
             break

@@ -11,6 +11,7 @@ import numpy as np
 import typer
 import yaml
 
+from bipedctl.bmi.certify import certify_exp, certify_h2
 from bipedctl.bmi.iterate import DesignResult, Evaluation, IterationRecord, design_exp, design_h2
 from bipedctl.cli.analyze import OutOpt, StudyArg, eigen_table
 from bipedctl.cli.common import console, handles_bad_input, write_atomic, write_json
@@ -40,6 +41,21 @@ def controller_yaml(layout: ControllerLayout, xi: np.ndarray) -> str:
                            "kd": layout.spec.kd, "subsystems": subs}, sort_keys=False)
 
 
+def _certifier(kind: str, plant):
+    """Theorem 2 (exp) or 3 (H2) at each iterate, printed as it is evaluated."""
+    check = certify_exp if kind == "exp" else certify_h2
+
+    def run(xi: np.ndarray, dxi: np.ndarray, mu: float) -> dict:
+        t0 = time.perf_counter()
+        c = check(plant, xi, dxi, mu)
+        console.print(f"     Theorem {c.theorem}: condition ({'42' if kind == 'exp' else '44'}) "
+                      f"{'holds' if c.holds else 'fails'} (max λ_max {max(c.max_eigenvalues):.3g}); "
+                      f"next iterate {'reaches' if c.observed else 'misses'} its conclusion; "
+                      f"{time.perf_counter() - t0:.1f} s", highlight=False)
+        return c.to_dict()
+    return run
+
+
 def _row_printer(table_title: str):
     console.print(f"[bold]{table_title}[/]")
     console.print(f"{'iter':>4} {'ρ(A)':>9} {'H2':>10} {'‖Δξ‖':>8} {'scale':>6} {'µ':>10} "
@@ -53,7 +69,7 @@ def _row_printer(table_title: str):
 
 
 def _run(kind: str, study: Path | None, out: Path, start: Path | None, overrides: dict,
-         resume: bool) -> None:
+         resume: bool, certify: bool = False) -> None:
     st = Study.open(study, start)
     t0 = time.perf_counter()
     orbit = st.orbit_or_exit()
@@ -75,15 +91,17 @@ def _run(kind: str, study: Path | None, out: Path, start: Path | None, overrides
 
     initial = plant(st.layout.xi0)
     scale = st.layout.parameter_scale[plant.free]
+    certifier = _certifier(kind, plant) if certify else None
     if kind == "exp":
         cfg = st.spec.exp.model_copy(update={k: v for k, v in overrides.items() if v is not None})
         res: DesignResult = design_exp(plant, xi0, w=cfg.w, mode=cfg.step, max_iter=cfg.max_iter,
                                        target_rho=cfg.target_rho, on_iteration=on_iteration,
-                                       history=list(history), scale=scale)
+                                       history=list(history), scale=scale, certify=certifier)
     else:
         cfg = st.spec.h2.model_copy(update={k: v for k, v in overrides.items() if v is not None})
         res = design_h2(plant, xi0, w=cfg.w, max_iter=cfg.max_iter, target_h2=cfg.target_h2,
-                        on_iteration=on_iteration, history=list(history), scale=scale)
+                        on_iteration=on_iteration, history=list(history), scale=scale,
+                        certify=certifier)
     res.initial = Evaluation.of(initial)
     res.iterations = history
     final = plant(res.xi)
@@ -111,12 +129,14 @@ def exp(study: StudyArg = None, out: OutOpt = Path("out/design-exp"),
         target_rho: Annotated[float | None, typer.Option("--target-rho")] = None,
         step: Annotated[str | None, typer.Option(help="'relaxed' (µ free) or 'paper' (µ > 0).")] = None,
         controller: Annotated[Path | None, typer.Option(help="Start from this controller.")] = None,
-        resume: Annotated[bool, typer.Option(help="Continue from DIR/checkpoint.json.")] = False) -> None:
+        resume: Annotated[bool, typer.Option(help="Continue from DIR/checkpoint.json.")] = False,
+        certify: Annotated[bool, typer.Option(help="Evaluate Theorem 2's condition (42) at each iterate.")] = False,
+) -> None:
     """Exponential stabilization (Section IV): iterate until ρ(A(ξ)) < target."""
     if step not in (None, "relaxed", "paper"):
         raise ConfigError("--step", "", "expected 'relaxed' or 'paper'")
     _run("exp", study, out, controller, {"w": w, "max_iter": max_iter, "target_rho": target_rho,
-                                         "step": step}, resume)
+                                         "step": step}, resume, certify)
 
 
 @app.command("h2")
@@ -125,9 +145,11 @@ def h2(study: StudyArg = None, out: OutOpt = Path("out/design-h2"),
        from_: Annotated[Path, typer.Option("--from", help="An exp design's output folder.")] = Path("out/design-exp"),
        w: Annotated[float | None, typer.Option()] = None,
        max_iter: Annotated[int | None, typer.Option("--max-iter")] = None,
-       resume: Annotated[bool, typer.Option()] = False) -> None:
+       resume: Annotated[bool, typer.Option()] = False,
+       certify: Annotated[bool, typer.Option(help="Evaluate Theorem 3's condition (44) at each iterate.")] = False,
+       ) -> None:
     """Robust H2 design (Section V) starting from an exponentially stable controller."""
     ctrl = from_ / "controller.yaml"
     if not ctrl.is_file():
         raise ConfigError(str(ctrl), "", "no designed controller here (run `bipedctl design exp` first)")
-    _run("h2", study, out, ctrl, {"w": w, "max_iter": max_iter}, resume)
+    _run("h2", study, out, ctrl, {"w": w, "max_iter": max_iter}, resume, certify)
