@@ -69,7 +69,7 @@ def test_state_feedback_linearization_matches_the_simulator(sf_plant, orbit, stu
     A_sim = U.T @ np.column_stack(cols)
     lam_sim = np.sort(np.abs(np.linalg.eigvals(A_sim)))[::-1]
     lam_map = np.sort(np.abs(np.linalg.eigvals(sf_plant(lay.xi0).A)))[::-1]
-    np.testing.assert_allclose(lam_sim[:3], lam_map[:3], rtol=1e-3, atol=1e-3 * lam_map[0])
+    np.testing.assert_allclose(lam_sim[:3], lam_map[:3], rtol=1e-4, atol=1e-4 * lam_map[0])
 
 
 @pytest.mark.parametrize("controller", ["biped2d", "biped2d-state-feedback"])

@@ -25,18 +25,20 @@ def designed(study, orbit):
 
 
 def test_simulator_stride_jacobian_matches_poincare(study, orbit):
-    """FD of the event-detecting continuous simulation vs the discrete map's A (both at ξ⁰):
-    equal up to the production grid's RK4 error."""
+    """FD of the event-detecting continuous simulation (nonlinear θ-law, DOP853) vs the
+    discrete map's A at ξ⁰ (ρ ≈ 16), on the section. Measured: 3e-5 relative in most
+    columns, 2e-4 in the worst; the error scales with ε (it is the simulator's FD, not the
+    map, whose own FD check is 5e-8)."""
     xi = study.layout.xi0
     plant = PoincarePlant(study.model, orbit, study.layout)
-    sim = RigidSimulator(study.model, orbit, study.layout, xi, rtol=1e-10)
-    xs, eps = orbit.x_star, 3e-5
+    sim = RigidSimulator(study.model, orbit, study.layout, xi, rtol=1e-12)
+    xs, eps, U = orbit.x_star, 1e-5, plant.chart
     P = lambda x: sim.run(x0=x, steps=2).samples[-1]  # noqa: E731
-    D = np.column_stack([(P(xs + eps * e) - P(xs - eps * e)) / (2 * eps) for e in np.eye(len(xs))])
-    DP = plant.full_jacobians(xi)[0]
-    assert np.abs(D - DP).max() < 2e-3 * np.abs(DP).max()
+    D = U.T @ np.column_stack([(P(xs + eps * u) - P(xs - eps * u)) / (2 * eps) for u in U.T])
+    A = U.T @ plant.full_jacobians(xi)[0] @ U
+    assert np.abs(D - A).max() < 3e-4 * np.abs(A).max()
     ev = lambda M: np.sort(np.abs(np.linalg.eigvals(M)))[::-1][:3]  # noqa: E731
-    np.testing.assert_allclose(ev(D), ev(DP), rtol=5e-3)
+    np.testing.assert_allclose(ev(D), ev(A), rtol=1e-4)
 
 
 def test_on_orbit_stays_on_orbit(study, orbit, designed):

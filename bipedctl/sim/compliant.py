@@ -78,7 +78,13 @@ class CompliantSimulator:
         pen = cs.fmax(0, -cs.fmin(feet[0][2], feet[1][2]))
         self.monitor = cs.Function("monitor", [X], [cs.vertcat(fns[0], fns[1], qe[nt - 1], pen), vcom]
                                    ).map(k_per)
-        self.v_star = np.array(m["com_R"](self.x_star[:n], self.x_star[n:])[1]).ravel()
+        # Poincaré section of the compliant gait: mid left stance, θ_L = the middle of its range
+        # (the touchdown is a fast transient, a poor place to sample)
+        left = orbit.phase("L")
+        self.c_left, self.theta_mid = left.law.c, float(np.mean(orbit.theta_range))
+        th = left.theta()
+        self.mid_state = np.array([np.interp(self.theta_mid, th, row) for row in left.nodes])
+        self.v_mid = np.array(m["com_L"](self.mid_state[:n], self.mid_state[n:])[1]).ravel()
 
     def initial_state(self, x0: np.ndarray) -> np.ndarray:
         """x0 on S_{R→L} (pinned, right foot at the origin) lowered by the static penetration
@@ -106,13 +112,14 @@ class CompliantSimulator:
 
     def run(self, x0: np.ndarray | None = None, steps: int = 100, disturbances: np.ndarray | None = None,
             keep_trajectories: bool = False, progress=None) -> SimulationResult:
-        """Start at x0 (default x*) in right stance as the left foot touches down."""
+        """Start at x0 (default x*) in right stance as the left foot touches down. Samples:
+        the state and COM velocity at mid left stance of every stride."""
         ne, nt = self.ne, self.nt
         X = self.initial_state(self.x_star if x0 is None else np.asarray(x0, dtype=float))
         stance, t, t_switch, done = "R", 0.0, -np.inf, 0  # the first switch is the touchdown at t = 0
-        samples, ts, xs, stances, reason = [self.pinned(X)], [], [], [], "completed"
+        samples, ts, xs, stances, reason = [], [], [], [], "completed"
         seg_t, seg_x = [0.0], [self.pinned(X)]
-        max_pen, vcoms = 0.0, []
+        max_pen, vcoms, sampled = 0.0, [], True
         while done < steps:
             try:
                 out = np.array(self.F(x0=X, p=float(stance == "L"))["xf"])
@@ -132,6 +139,12 @@ class CompliantSimulator:
             elif hit.size:
                 j = int(hit[0])
             X, t = out[:, j].copy(), float(grid_t[j])
+            if not sampled:
+                past = np.flatnonzero(self.c_left @ out[nt:ne, : j + 1] >= self.theta_mid)
+                if past.size:
+                    samples.append(self.pinned(out[:, past[0]]))
+                    vcoms.append(vcom[:, past[0]])
+                    sampled = True
             if keep_trajectories:
                 seg_t.extend(grid_t[: j + 1])
                 seg_x.extend(self.pinned(out[:, i]) for i in range(j + 1))
@@ -145,8 +158,7 @@ class CompliantSimulator:
                     stances.append(stance)
                     seg_t, seg_x = [t], [self.pinned(X)]
                 if new == "L":
-                    samples.append(self.pinned(X))
-                    vcoms.append(vcom[:, j])
+                    sampled = False
                 elif disturbances is not None:
                     X[ne + nt: 2 * ne] += disturbances[done // 2]
                 stance, t_switch, done = new, t, done + 1
@@ -155,12 +167,11 @@ class CompliantSimulator:
             elif t - max(t_switch, 0.0) > 3 * self.T:
                 reason = "fell: no stance switch within the time limit"
                 break
-        samples = np.array(samples)
-        dist = np.linalg.norm(samples - self.x_star, axis=1)
-        dv = np.array([np.linalg.norm(v - self.v_star) for v in vcoms]) if vcoms else np.zeros(0)
-        # the compliant gait's own periodic orbit is not the rigid x*: its convergence shows in
-        # the stride-to-stride change of the samples at the R→L switches
-        # (samples[1] is the first touchdown, 1 ms after the start: not a full stride)
-        change = np.linalg.norm(np.diff(samples[2:], axis=0), axis=1) if len(samples) > 3 else np.zeros(0)
+        samples = np.array(samples).reshape(-1, 2 * self.n)
+        dist = np.linalg.norm(samples - self.mid_state, axis=1)
+        dv = np.array([np.linalg.norm(v - self.v_mid) for v in vcoms])
+        # the compliant gait's own periodic orbit is not the rigid one: its convergence shows
+        # in the stride-to-stride change of the samples
+        change = np.linalg.norm(np.diff(samples, axis=0), axis=1)
         extras = {"max_penetration": max_pen, "stride_change": change}
         return SimulationResult(done, reason != "completed", reason, samples, dist, dv, ts, xs, stances, extras)

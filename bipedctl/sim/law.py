@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import casadi as cs
 import numpy as np
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import BPoly
 
 from bipedctl.control.layout import ControllerLayout
 from bipedctl.gait.flow import bezier
@@ -13,10 +13,45 @@ from bipedctl.gait.orbit import Orbit
 from bipedctl.model.robot import RobotModel
 
 
+def _reference_data(model: RobotModel, ph, velocities: bool, refine: int = 16, pad: int = 40):
+    """Samples of the references on a grid ``refine`` times finer than the orbit's nodes.
+
+    At every node the orbit gives not only P = (q, ψ) but, through the dynamics, dP/dθ =
+    Ṗ/θ̇ and d²P/dθ² = (P̈θ̇ − Ṗθ̈)/θ̇³, so a quintic Hermite interpolant matches the
+    orbit to second order at the nodes. A cubic spline through the nodes alone is poor at
+    the phase ends, where the post-impact transient is fast (its dq_d/dθ was 4e-4 off at
+    θ⁺ on the planar gait, 1% in the law's Jacobian). Beyond the orbit's θ range (perturbed
+    steps) the end polynomials extrapolate."""
+    n = model.n
+    q, v, a = cs.MX.sym("q", n), cs.MX.sym("v", n), cs.MX.sym("a", n)
+    psi = model["global_variables"](q)
+    Jp = cs.jacobian(psi, q)
+    psi_d = Jp @ v
+    psi_dd = Jp @ a + cs.jacobian(psi_d, q) @ v
+    c = cs.DM(ph.law.c)
+    u = ph.law(q)
+    acc = model[f"forward_dynamics_{ph.stance}"](q, v, u)
+    f = cs.Function("signals", [q, v], [cs.vertcat(q, psi), cs.vertcat(v, cs.substitute(psi_d, a, acc)),
+                                        cs.vertcat(acc, cs.substitute(psi_dd, a, acc)),
+                                        cs.dot(c, v), cs.dot(c, acc)])
+    rows = [[np.array(o, dtype=float).ravel() for o in f(x[:n], x[n:])] for x in ph.nodes.T]
+    P, Pd, Pdd = (np.array([r[i] for r in rows]) for i in range(3))
+    thd, thdd = (np.array([r[i][0] for r in rows])[:, None] for i in (3, 4))
+    theta = ph.theta()
+    splines = [BPoly.from_derivatives(theta, np.stack([P, Pd / thd, (Pdd * thd - Pd * thdd) / thd**3], axis=1))]
+    if velocities:  # q̇_d(θ), ψ̇_d(θ): the velocities on the orbit (cubic Hermite, d/dθ = P̈/θ̇)
+        splines.append(BPoly.from_derivatives(theta, np.stack([Pd, Pdd / thd], axis=1)))
+    fine = np.concatenate([np.linspace(theta[k], theta[k + 1], refine, endpoint=False)
+                           for k in range(len(theta) - 1)] + [theta[-1:]])
+    step = (theta[-1] - theta[0]) / (len(fine) - 1)
+    grid = np.concatenate([theta[0] - step * np.arange(pad, 0, -1), fine, theta[-1] + step * np.arange(1, pad + 1)])
+    return grid, np.hstack([sp(grid) for sp in splines])
+
+
 class PhaseLaw:
     """u(x) of one stance phase as one CasADi function: q_d(θ), ψ_d(θ) (and, for state
-    feedback, q̇_d(θ), ψ̇_d(θ)) are cubic B-splines through the orbit's nodes (casadi
-    ``interpolant``), differentiated in θ by AD.
+    feedback, q̇_d(θ), ψ̇_d(θ)) are cubic B-splines (casadi ``interpolant``, differentiated
+    in θ by AD) through samples of the orbit's Hermite interpolant (see _reference_data).
 
     ``signals`` is the law on independent symbols (q, q̇, θ, θ̇, ψ, ψ̇) before θ = c·q and
     ψ = ψ(q) are substituted: subsystem i's rows depend only on its own signals."""
@@ -24,23 +59,10 @@ class PhaseLaw:
     def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout, stance: str, xi):
         ph = orbit.phase(stance)
         n, ng = model.n, len(model.global_variable_names)
-        theta = ph.theta()
         q, v = cs.MX.sym("q", n), cs.MX.sym("v", n)
         psi_q = model["global_variables"](q)
         psi_v_q = cs.jtimes(psi_q, q, v) if ng else psi_q
-        measured = cs.Function("psi", [q, v], [psi_q, psi_v_q])
-        psi_nodes = np.array([np.concatenate([np.array(a).ravel() for a in measured(xk[:n], xk[n:])])
-                              for xk in ph.nodes.T])
-        # columns: q_d, ψ_d (and q̇_d, ψ̇_d for state feedback) at the nodes
-        desired = np.hstack([ph.nodes[:n].T, psi_nodes[:, :ng]])
-        if layout.family == "state_feedback":
-            desired = np.hstack([desired, ph.nodes[n:].T, psi_nodes[:, ng:]])
-        # casadi's B-spline does not extrapolate smoothly, and perturbed steps leave the
-        # orbit's θ range: extend the data by the cubic spline's own extrapolation
-        span, pad = theta[-1] - theta[0], 40
-        ext = np.concatenate([theta[0] - span * np.arange(pad, 0, -1) / ph.steps, theta,
-                              theta[-1] + span * np.arange(1, pad + 1) / ph.steps])
-        data = CubicSpline(theta, desired)(ext)
+        ext, data = _reference_data(model, ph, layout.family == "state_feedback")
         spline = cs.interpolant(f"desired_{stance}", "bspline", [ext], data.ravel(order="C"))
         th, th_d = cs.MX.sym("theta"), cs.MX.sym("theta_dot")
         psi, psi_v = cs.MX.sym("psi", ng), cs.MX.sym("psi_dot", ng)
