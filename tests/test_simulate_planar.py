@@ -71,3 +71,20 @@ def test_simulate_cli(cache, tmp_path):
     assert (out / "trajectories.npz").is_file() and (out / "simulation.png").is_file()
     bad = runner.invoke(app, ["simulate", str(STUDY), "--model", "soft", "--out", str(tmp_path / "b")])
     assert bad.exit_code == 2 and not (tmp_path / "b").exists()
+
+
+def test_h2_design_rejects_disturbances_better_than_exp(study, orbit, designed):
+    """Section VII-D in the planar model: under the same random post-impact velocity
+    disturbances the H2 design's COM-velocity deviation is smaller than the exp design's.
+    (At 1e-3 rad/s per joint; at 1e-2 both designs of this planar gait fall.)"""
+    from bipedctl.bmi import design_h2
+
+    plant, exp = designed
+    h2 = design_h2(plant, exp.xi, w=0.1, max_iter=3)
+    assert h2.final.h2_norm < exp.final.h2_norm
+    sims = [RigidSimulator(study.model, orbit, study.layout, xi) for xi in (exp.xi, h2.xi)]
+    for seed in range(3):
+        d = 1e-3 * np.random.default_rng(seed).normal(size=(20, study.model.n))
+        r_exp, r_h2 = (s.run(steps=20, disturbances=d) for s in sims)
+        assert not r_exp.fell and not r_h2.fell
+        assert r_h2.com_velocity_deviation.mean() < r_exp.com_velocity_deviation.mean()

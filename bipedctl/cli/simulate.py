@@ -9,6 +9,7 @@ from typing import Annotated
 
 import numpy as np
 import typer
+from rich.progress import Progress
 
 from bipedctl.cli.analyze import StudyArg
 from bipedctl.cli.common import console, handles_bad_input, write_atomic, write_json
@@ -17,6 +18,7 @@ from bipedctl.config.contact import ContactSpec
 from bipedctl.config.errors import ConfigError
 from bipedctl.config.loader import load_spec
 from bipedctl.gait import load_gait
+from bipedctl.report.animation import stick_figure_gif
 from bipedctl.report.meta import provenance
 from bipedctl.sim import CompliantSimulator, RigidSimulator, SimulationResult
 
@@ -105,11 +107,14 @@ def simulate(study: StudyArg = None,
                     "perturb": perturb, "disturbance": disturbance, "seed": seed}
     out.mkdir(parents=True, exist_ok=True)
     results = {}
-    for label, (path, s) in runs.items():
-        r = s.run(x0, steps, d, keep_trajectories=True,
-                  progress=lambda k, label=label: console.log(f"{label}: step {k}/{steps}") if k % 20 == 0 else None)
-        results[label] = r
-        report[label] = {"file": str(path) if path else "study default"} | summary(st, r)
+    with Progress(console=console) as bar:  # one bar per controller, advanced per step
+        for label, (path, s) in runs.items():
+            task = bar.add_task(f"{label} ({model})", total=steps)
+            r = s.run(x0, steps, d, keep_trajectories=True,
+                      progress=lambda k, task=task: bar.update(task, completed=k))
+            results[label] = r
+            report[label] = {"file": str(path) if path else "study default"} | summary(st, r)
+    for label, r in results.items():
         console.print(f"{label}: {r.reason} after {r.steps} steps; decay rate {r.decay_rate():.4f}; "
                       f"COM-velocity deviation mean {r.com_velocity_deviation.mean():.3e}")
     if trials > 1:
@@ -122,6 +127,7 @@ def simulate(study: StudyArg = None,
     np.savez(out / "trajectories.npz", samples=r.samples,
              **{f"t_{k}": t for k, t in enumerate(r.times)}, **{f"x_{k}": x for k, x in enumerate(r.states)})
     _plots(st, results, out)
+    stick_figure_gif(out / "walk.gif", st.model, r)
     report["provenance"] = provenance(st.hashes())
     write_json(out / "summary.json", report)
     if r.fell:
@@ -153,4 +159,5 @@ def _plots(st: Study, results: dict[str, SimulationResult], out: Path) -> None:
     fig.savefig(out / "simulation.png", dpi=110)
     plt.close(fig)
     write_atomic(out / "README.txt", "simulation.png: phase portraits per step (Figs. 4, 6, 7) and the "
-                 "COM-velocity deviation per stride (Fig. 5).\n")
+                 "COM-velocity deviation per stride (Fig. 5).\nwalk.gif: stick figure of the first "
+                 "8 s of the first controller's walk.\n")

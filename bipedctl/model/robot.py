@@ -135,6 +135,17 @@ def build_model(spec: RobotSpec) -> RobotModel:
         "foot_jacobians_ext", [qe],
         [cs.jacobian(foot_pos_e["R"], qe), cs.jacobian(foot_pos_e["L"], qe)], ["qe"], ["J_right", "J_left"])
     fn["com_ext"] = cs.Function("com_ext", [qe], [com_e], ["qe"], ["p_com"])
+    # stick figure: parent → child joint per link, shank → foot point, and the base link
+    # drawn from its origin through twice its COM offset (the torso's top)
+    segs = []
+    for lk in spec.links:
+        ps = poses[lk.name]
+        start = poses[lk.parent].origin if lk.parent else ps.origin
+        end = ps.origin if lk.parent else ps.origin + 2 * (ps.com - ps.origin)
+        segs += [start, end]
+    for s in STANCES:
+        segs += [feet_e[s].origin, foot_pos_e[s]]
+    fn["skeleton_ext"] = cs.Function("skeleton_ext", [qe], [cs.horzcat(*segs)], ["qe"], ["segments"])
     psi = []
     for g in spec.global_variables:
         psi.append(euler_zyx(poses[g.link].rotation)[("yaw", "roll", "pitch").index(g.angle)])

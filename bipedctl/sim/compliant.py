@@ -118,7 +118,7 @@ class CompliantSimulator:
         X = self.initial_state(self.x_star if x0 is None else np.asarray(x0, dtype=float))
         stance, t, t_switch, done = "R", 0.0, -np.inf, 0  # the first switch is the touchdown at t = 0
         samples, ts, xs, stances, reason = [], [], [], [], "completed"
-        seg_t, seg_x = [0.0], [self.pinned(X)]
+        seg_t, seg_x, seg_b, bases = [0.0], [self.pinned(X)], [X[:nt]], []
         max_pen, vcoms, sampled = 0.0, [], True
         while done < steps:
             try:
@@ -148,6 +148,7 @@ class CompliantSimulator:
             if keep_trajectories:
                 seg_t.extend(grid_t[: j + 1])
                 seg_x.extend(self.pinned(out[:, i]) for i in range(j + 1))
+                seg_b.extend(out[:nt, i] for i in range(j + 1))
             if reason != "completed":
                 break
             if hit.size:
@@ -155,8 +156,9 @@ class CompliantSimulator:
                 if keep_trajectories:
                     ts.append(np.array(seg_t))
                     xs.append(np.array(seg_x).T)
+                    bases.append(np.array(seg_b).T)
                     stances.append(stance)
-                    seg_t, seg_x = [t], [self.pinned(X)]
+                    seg_t, seg_x, seg_b = [t], [self.pinned(X)], [X[:nt]]
                 if new == "L":
                     sampled = False
                 elif disturbances is not None:
@@ -174,4 +176,10 @@ class CompliantSimulator:
         # in the stride-to-stride change of the samples
         change = np.linalg.norm(np.diff(samples, axis=0), axis=1)
         extras = {"max_penetration": max_pen, "stride_change": change}
-        return SimulationResult(done, reason != "completed", reason, samples, dist, dv, ts, xs, stances, extras)
+        if keep_trajectories and len(seg_t) > 1:  # the phase in which the run ended
+            ts.append(np.array(seg_t))
+            xs.append(np.array(seg_x).T)
+            bases.append(np.array(seg_b).T)
+            stances.append(stance)
+        return SimulationResult(done, reason != "completed", reason, samples, dist, dv, ts, xs, stances, extras,
+                                bases)

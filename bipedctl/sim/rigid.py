@@ -17,6 +17,7 @@ from scipy.integrate import solve_ivp
 
 from bipedctl.control.layout import ControllerLayout
 from bipedctl.gait.orbit import Orbit
+from bipedctl.model.kinematics import AXIS_INDEX
 from bipedctl.model.robot import OTHER, RobotModel
 from bipedctl.sim.law import PhaseLaw
 
@@ -33,6 +34,12 @@ class SimulationResult:
     states: list[np.ndarray] = field(default_factory=list)
     stances: list[str] = field(default_factory=list)
     extras: dict = field(default_factory=dict)  # simulator-specific figures (e.g. penetration)
+    base_translations: list[np.ndarray] = field(default_factory=list)  # world (n_t, k) per phase
+
+    def world(self, k: int) -> np.ndarray:
+        """Extended coordinates q_e (world frame) along phase k, (n_e, frames)."""
+        n = self.states[k].shape[0] // 2
+        return np.vstack([self.base_translations[k], self.states[k][:n]])
 
     def decay_rate(self, skip: int = 1) -> float:
         """Per-stride contraction fitted to log ‖x_k − x*‖ (nan if too few samples)."""
@@ -124,8 +131,9 @@ class RigidSimulator:
         """Start at x0 on S_{R→L} (default x*), take ``steps`` steps (impacts)."""
         n, m = self.model.n, self.model
         x = (self.x_star if x0 is None else np.asarray(x0, dtype=float)).copy()
-        samples, ts, xs, stances = [x.copy()], [], [], []
+        samples, ts, xs, stances, bases = [x.copy()], [], [], [], []
         s, reason, done = "R", "completed", 0  # x is the pre-impact state ending stance s
+        foot = np.zeros(3)  # world position of the current stance foot
         for k in range(steps):
             new = OTHER[s]
             qd_plus, _, v_lift = (np.array(a).ravel() for a in m[f"impact_{s}{new}"](x[:n], x[n:]))
@@ -140,10 +148,12 @@ class RigidSimulator:
                 ts.append(sol.t)
                 xs.append(sol.y)
                 stances.append(new)
+                bases.append(self._base_world(new, sol.y, foot))
             if why:
                 reason = why
                 break
             x = sol.y_events[0][0]
+            foot = foot + np.array(m[f"feet_{new}"](x[:n], x[n:])[0 if new == "L" else 1]).ravel()
             s, done = new, k + 1
             if s == "R":
                 samples.append(x.copy())
@@ -152,4 +162,12 @@ class RigidSimulator:
         samples = np.array(samples)
         dist = np.linalg.norm(samples - self.x_star, axis=1)
         dv = np.array([np.linalg.norm(self._vcom("R", xk) - self.v_star) for xk in samples])
-        return SimulationResult(done, reason != "completed", reason, samples, dist, dv, ts, xs, stances)
+        return SimulationResult(done, reason != "completed", reason, samples, dist, dv, ts, xs, stances,
+                                base_translations=bases)
+
+    def _base_world(self, s: str, y: np.ndarray, foot: np.ndarray) -> np.ndarray:
+        n, m = self.model.n, self.model
+        rows = [AXIS_INDEX[a] for a in m.spec.base.translation]
+        tr = np.column_stack([np.array(m[f"base_{s}"](y[:n, k], y[n:, k])[0]).ravel()[: m.n_translation]
+                              for k in range(y.shape[1])])
+        return tr + foot[rows, None]

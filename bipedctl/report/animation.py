@@ -1,0 +1,63 @@
+"""Stick-figure animation of a simulated walk (GIF): sagittal and frontal views."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from bipedctl.model.robot import RobotModel
+from bipedctl.sim.rigid import SimulationResult
+
+
+def stick_figure_frames(model: RobotModel, result: SimulationResult, fps: float = 25.0,
+                        seconds: float = 8.0) -> tuple[np.ndarray, np.ndarray]:
+    """Times and segment endpoints (frames, 3, 2·segments) resampled at ``fps``."""
+    times, end = [], -np.inf
+    for tt in result.times:  # the rigid simulator restarts the clock at every impact
+        tt = tt - tt[0] + end if tt[0] < end else tt
+        times.append(tt)
+        end = tt[-1]
+    t_all = np.concatenate(times)
+    qe_all = np.hstack([result.world(k) for k in range(len(result.times))])
+    t_all, keep = np.unique(t_all, return_index=True)
+    qe_all = qe_all[:, keep]
+    t = np.arange(t_all[0], min(t_all[-1], t_all[0] + seconds), 1 / fps)
+    qe = np.array([np.interp(t, t_all, row) for row in qe_all])
+    skel = model["skeleton_ext"]
+    return t, np.array([np.array(skel(qe[:, k])) for k in range(len(t))])
+
+
+def stick_figure_gif(path: Path, model: RobotModel, result: SimulationResult, fps: float = 25.0,
+                     seconds: float = 8.0) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    t, frames = stick_figure_frames(model, result, fps, seconds)
+    views = [("sagittal (y–z)", 1)] + ([("frontal (x–z)", 0)] if model.n_translation == 3 else [])
+    fig, axes = plt.subplots(1, len(views), figsize=(4.5 * len(views), 4.2), squeeze=False)
+    lines = []
+    for ax, (title, h) in zip(axes[0], views, strict=True):
+        ax.set_title(title)
+        ax.set_aspect("equal")
+        ax.axhline(0, color="0.5", lw=1)
+        ax.set_xlim(-0.8, 0.8)  # the sagittal window follows the walker (see draw)
+        ax.set_ylim(-0.05, frames[:, 2].max() + 0.1)
+        segs = [ax.plot([], [], "o-", lw=2, ms=3)[0] for _ in range(frames.shape[2] // 2)]
+        lines.append((h, segs))
+    label = axes[0][0].text(0.02, 0.93, "", transform=axes[0][0].transAxes)
+
+    def draw(k):
+        centre = frames[k, 1, 0]  # the base origin's forward position
+        axes[0][0].set_xlim(centre - 0.8, centre + 0.8)
+        for h, segs in lines:
+            for j, ln in enumerate(segs):
+                ln.set_data(frames[k, h, 2 * j: 2 * j + 2], frames[k, 2, 2 * j: 2 * j + 2])
+        label.set_text(f"t = {t[k]:.2f} s")
+        return [ln for _, segs in lines for ln in segs] + [label]
+
+    FuncAnimation(fig, draw, frames=len(t)).save(str(path), writer=PillowWriter(fps=fps))
+    plt.close(fig)
