@@ -1,6 +1,10 @@
 """Benchmarks (not timed tests): prints its figures and writes results/bench.json.
 
-    python bench/bench.py            # BMI steps on random families, 3D sensitivities
+    python bench/bench.py            # BMI steps on random families, 3D sensitivities,
+                                     # Theorem 2 certificate, simulators (rigid, compliant)
+
+The simulator figures use the shipped 3D design results/biped3d-exp/controller.yaml and a
+planar design made here (exp to ρ < 0.4).
 """
 
 from __future__ import annotations
@@ -11,11 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
-from bipedctl.bmi import ExpStepSolver, H2StepSolver, h2_norm, spectral_radius
+from bipedctl.bmi import ExpStepSolver, H2StepSolver, design_exp, h2_norm, spectral_radius
+from bipedctl.bmi.certify import certify_exp
 from bipedctl.bmi.plants import MatrixPlant
 from bipedctl.cli.study import Study
 from bipedctl.config.loader import config_path
 from bipedctl.poincare import PoincarePlant
+from bipedctl.sim import CompliantSimulator, RigidSimulator
 
 
 def bmi_steps(n=17, p=78, instances=10) -> dict:
@@ -61,12 +67,57 @@ def sensitivities_3d() -> dict:
     for _ in range(reps):
         lin = plant(st.layout.xi0)
     per = (time.perf_counter() - t) / reps
-    return {"stage_data_seconds": build, "A_B_and_78_sensitivities_seconds": per,
-            "steps_per_phase": orbit.phase("R").steps, "rho_xi0": spectral_radius(lin.A)}
+    out = {"stage_data_seconds": build, "A_B_and_78_sensitivities_seconds": per,
+           "steps_per_phase": orbit.phase("R").steps, "rho_xi0": spectral_radius(lin.A)}
+    sf = Study.open(config_path("studies", "biped3d-state-feedback"))
+    plant_sf = PoincarePlant(sf.model, orbit, sf.layout)
+    t = time.perf_counter()
+    plant_sf(sf.layout.xi0)
+    out["state_feedback_A_B_and_156_sensitivities_seconds"] = time.perf_counter() - t
+    # Theorem 2's condition (42) at ξ⁰ for the first exponential step (w = 1)
+    step = ExpStepSolver(lin.n, lin.p, w=1.0).solve(lin)
+    t = time.perf_counter()
+    cert = certify_exp(plant, st.layout.xi0, step.dxi, step.mu)
+    out["certify_theorem2"] = {"seconds": time.perf_counter() - t, "holds": cert.holds,
+                               "max_eigenvalue": max(cert.max_eigenvalues), "gamma": cert.gamma}
+    return out
+
+
+def simulators() -> dict:
+    out = {}
+    st = Study.open(config_path("studies", "biped3d-exp"), Path("results/biped3d-exp/controller.yaml"))
+    orbit = st.orbit()
+    t = time.perf_counter()
+    sim = RigidSimulator(st.model, orbit, st.layout, st.layout.xi0, compile=True)
+    compile_s = time.perf_counter() - t
+    t = time.perf_counter()
+    r = sim.run(steps=100)
+    out["rigid_3d_100_steps"] = {"compile_seconds": compile_s, "seconds": time.perf_counter() - t,
+                                 "completed": r.steps, "reason": r.reason}
+    sim = RigidSimulator(st.model, orbit, st.layout, st.layout.xi0)
+    t = time.perf_counter()
+    sim.run(steps=10)
+    out["rigid_3d_interpreted_seconds_per_step"] = (time.perf_counter() - t) / 10
+    comp = CompliantSimulator(st.model, orbit, st.layout, st.layout.xi0)
+    t = time.perf_counter()
+    r = comp.run(steps=100)
+    out["compliant_3d"] = {"seconds": time.perf_counter() - t, "completed": r.steps, "reason": r.reason,
+                           "max_penetration_mm": 1e3 * r.extras["max_penetration"]}
+    p2 = Study.open(config_path("studies", "biped2d-exp"))
+    orbit2 = p2.orbit()
+    res = design_exp(PoincarePlant(p2.model, orbit2, p2.layout), p2.layout.xi0, w=0.1, max_iter=15,
+                     target_rho=0.4)
+    comp = CompliantSimulator(p2.model, orbit2, p2.layout, res.xi)
+    t = time.perf_counter()
+    r = comp.run(steps=100)
+    out["compliant_planar"] = {"design_rho": res.final.spectral_radius, "seconds": time.perf_counter() - t,
+                               "completed": r.steps, "reason": r.reason,
+                               "max_penetration_mm": 1e3 * r.extras["max_penetration"]}
+    return out
 
 
 if __name__ == "__main__":
-    res = {"bmi": bmi_steps(), "poincare_3d": sensitivities_3d()}
+    res = {"bmi": bmi_steps(), "poincare_3d": sensitivities_3d(), "simulators": simulators()}
     print(json.dumps(res, indent=2))
     Path("results").mkdir(exist_ok=True)
     Path("results/bench.json").write_text(json.dumps(res, indent=2) + "\n")

@@ -31,13 +31,15 @@ def _contact(model: str, contact: Path | None) -> ContactSpec | None:
     return load_spec(ContactSpec, contact) if contact else ContactSpec()
 
 
-def _setup(study: Path | None, controller: Path | None, model: str = "rigid", contact: Path | None = None):
+def _setup(study: Path | None, controller: Path | None, model: str = "rigid", contact: Path | None = None,
+           steps: int = 0):
     st = Study.open(study, controller)
     orbit = st.orbit_or_exit()
     if model == "compliant":
         return st, orbit, CompliantSimulator(st.model, orbit, st.layout, st.layout.xi0, _contact(model, contact))
     friction = load_gait(st.paths["gait"]).friction
-    return st, orbit, RigidSimulator(st.model, orbit, st.layout, st.layout.xi0, friction=friction)
+    return st, orbit, RigidSimulator(st.model, orbit, st.layout, st.layout.xi0, friction=friction,
+                                     compile=steps >= 40)  # compiling pays off from ~40 steps
 
 
 def _initial_state(st, orbit, perturb: float, rng) -> np.ndarray:
@@ -48,7 +50,7 @@ def _initial_state(st, orbit, perturb: float, rng) -> np.ndarray:
 
 def _trial(args) -> dict:
     study, controller, model, contact, steps, perturb, disturbance, seed = args
-    st, orbit, sim = _setup(study, controller, model, contact)
+    st, orbit, sim = _setup(study, controller, model, contact, steps)
     rng = np.random.default_rng(seed)
     d = disturbance * rng.normal(size=(steps, st.model.n))
     r = sim.run(_initial_state(st, orbit, perturb, rng), steps, d)
@@ -95,13 +97,13 @@ def simulate(study: StudyArg = None,
         raise ConfigError("--model", "", f"unknown contact model {model!r} (available: {', '.join(MODELS)})")
     if contact and model != "compliant":
         raise ConfigError("--contact", "", "a contact file needs --model compliant")
-    st, orbit, sim = _setup(study, controller, model, contact)
+    st, orbit, sim = _setup(study, controller, model, contact, steps)
     rng = np.random.default_rng(seed)
     x0 = _initial_state(st, orbit, perturb, rng)
     d = disturbance * rng.normal(size=(steps, st.model.n))
     runs = {"controller": (controller, sim)}
     if compare:
-        runs["compare"] = (compare, _setup(study, compare, model, contact)[2])
+        runs["compare"] = (compare, _setup(study, compare, model, contact, steps)[2])
     spec = _contact(model, contact)
     report: dict = {"model": model, "contact": spec.model_dump() if spec else None, "steps": steps,
                     "perturb": perturb, "disturbance": disturbance, "seed": seed}

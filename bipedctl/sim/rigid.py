@@ -54,7 +54,10 @@ class RigidSimulator:
     """Two-phase closed loop, many steps, disturbances on the post-impact velocities."""
 
     def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout, xi: np.ndarray,
-                 friction: float = 0.6, min_hip_height: float = 0.5, rtol: float = 1e-8) -> None:
+                 friction: float = 0.6, min_hip_height: float = 0.5, rtol: float = 1e-8,
+                 compile: bool = False) -> None:
+        """``compile`` generates and compiles C for the closed-loop dynamics (about 3 s per
+        phase with gcc -O1, then 4× faster evaluations: worth it for long runs)."""
         self.model, self.orbit, self.friction = model, orbit, friction
         self.laws = {s: PhaseLaw(model, orbit, layout, s, xi) for s in ("R", "L")}
         self.min_hip_height, self.rtol = min_hip_height, rtol
@@ -66,7 +69,8 @@ class RigidSimulator:
             x = cs.MX.sym("x", 2 * model.n)
             q, v = x[: model.n], x[model.n:]
             qdd = model[f"forward_dynamics_{s}"](q, v, self.laws[s].fn(x))
-            self._dyn[s] = cs.Function("dyn", [x], [qdd, model[f"grf_{s}"](q, v, qdd)])
+            opts = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"]}} if compile else {}
+            self._dyn[s] = cs.Function(f"dyn_{s}", [x], [qdd, model[f"grf_{s}"](q, v, qdd)], opts)
 
     def _vcom(self, s, x):
         n = self.model.n

@@ -1,0 +1,53 @@
+"""The gait's constraints between the optimizer's nodes: integrate the closed loop (the
+continuous, event-detecting simulator, on the orbit) and check every integrator step."""
+
+import numpy as np
+import pytest
+
+from bipedctl.cli.study import Study
+from bipedctl.config.loader import config_path
+from bipedctl.gait import load_gait
+from bipedctl.sim import RigidSimulator
+
+
+def _check_constraints(study, orbit):
+    model, gait = study.model, load_gait(study.paths["gait"])
+    sim = RigidSimulator(model, orbit, study.layout, study.layout.xi0, rtol=1e-10)
+    r = sim.run(steps=2, keep_trajectories=True)
+    assert not r.fell, r.reason
+    n, weight = model.n, model.total_mass * model.spec.gravity
+    for s, t, y in zip(r.stances, r.times, r.states, strict=True):
+        assert y.shape[1] > 40  # many points between the NLP's nodes
+        F = np.array([np.array(sim._dyn[s](y[:, k])[1]).ravel() for k in range(y.shape[1])])
+        assert F[:, 2].min() >= gait.min_normal_force * weight * (1 - 1e-3)
+        assert (np.hypot(F[:, 0], F[:, 1]) / F[:, 2]).max() <= gait.friction * (1 + 1e-3)
+        c = orbit.phase(s).law.c
+        assert np.all(np.diff(c @ y[:n]) > 0)  # θ strictly monotonic
+        swing = 1 if s == "R" else 0
+        h = np.array([float(np.array(model[f"feet_{s}"](y[:n, k], y[n:, k])[swing])[2, 0])
+                      for k in range(y.shape[1])])
+        assert h[1:-1].min() > -1e-6  # the swing foot stays above the ground ...
+        height_at_mid = np.interp(0.5 * (t[0] + t[-1]), t, h)
+        assert height_at_mid >= gait.clearance * (1 - 1e-2)  # ... with the clearance at mid-step
+
+
+def test_planar_gait_constraints_between_nodes(study, orbit):
+    _check_constraints(study, orbit)
+
+
+def test_3d_gait_constraints_between_nodes():
+    st = Study.open(config_path("studies", "biped3d-exp"))
+    _check_constraints(st, st.orbit())
+
+
+@pytest.mark.parametrize("name", ["biped3d-exp"])
+def test_3d_gait_is_symmetric(name):
+    """Left step = mirrored right step: the mirrored right-stance nodes are the left phase,
+    and the impact maps the end of each phase onto the start of the other."""
+    st = Study.open(config_path("studies", name))
+    orbit, m = st.orbit(), st.model
+    n = m.n
+    L = orbit.phase("L")
+    xL = L.nodes[:, -1]
+    qd = np.array(m["impact_LR"](xL[:n], xL[n:])[0]).ravel()
+    np.testing.assert_allclose(np.concatenate([xL[:n], qd]), orbit.phase("R").nodes[:, 0], atol=1e-8)
