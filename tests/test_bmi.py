@@ -110,3 +110,43 @@ def test_h2_design_reduces_the_norm_and_stays_stable():
     assert res.status == "converged", res.reason
     assert res.final.h2_norm < res.initial.h2_norm
     assert res.final.spectral_radius < 1
+
+
+@pytest.mark.parametrize("seed", [0, 4])
+def test_step_lmis_with_the_step_fixed_against_a_conic_solver(seed):
+    """With Δξ fixed at each step's optimum, the remaining problems are LMIs: an independent
+    SDP solver (cvxpy + Clarabel) must find the same optima.
+    H2: min trace(C P Cᵀ) s.t. P ⪰ ÂPÂᵀ + B̂B̂ᵀ equals the step's µ*.
+    exp: the least γ² with γ²W ⪰ ÂWÂᵀ, W ⪰ I (bisection on feasibility) equals 1 − µ*."""
+    cp = pytest.importorskip("cvxpy")
+    plant = MatrixPlant.random(5, 8, rho=0.8, nd=3, nc=2, seed=seed, sigma=0.1)
+    lin = plant(np.zeros(8))
+    step = H2StepSolver(5, 8, 3, 2, w=0.1).solve(lin)
+    Ah, Bh = lin.A_hat(step.dxi), lin.B_hat(step.dxi)
+    P = cp.Variable((5, 5), symmetric=True)
+    prob = cp.Problem(cp.Minimize(cp.trace(lin.C @ P @ lin.C.T)), [P - Ah @ P @ Ah.T - Bh @ Bh.T >> 0])
+    prob.solve(solver=cp.CLARABEL)
+    assert prob.status == "optimal"
+    assert step.mu == pytest.approx(prob.value, rel=1e-5)
+
+    unstable = MatrixPlant.random(5, 8, rho=1.3, seed=seed)
+    lin = unstable(np.zeros(8))
+    step = ExpStepSolver(5, 8, w=1.0).solve(lin)
+    Ah = lin.A_hat(step.dxi)
+
+    def feasible(g2: float) -> bool:
+        W = cp.Variable((5, 5), symmetric=True)
+        pr = cp.Problem(cp.Minimize(0), [W >> np.eye(5), g2 * W - Ah @ W @ Ah.T >> 0])
+        try:
+            pr.solve(solver=cp.CLARABEL)
+        except cp.error.SolverError:  # Clarabel gives up near the boundary: not certified
+            return False
+        return pr.status == "optimal"
+
+    lo, hi = 0.0, 4.0
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if feasible(mid) else (mid, hi)
+    # the step's µ* carries the trace regularization's small bias (≈ √δ, see steps.py)
+    assert 1 - step.mu == pytest.approx(hi, abs=5e-3)
+    assert np.sqrt(hi) == pytest.approx(np.max(np.abs(np.linalg.eigvals(Ah))), abs=2e-3)

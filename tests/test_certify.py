@@ -105,8 +105,11 @@ def test_design_cli_certify_reports_each_iterate(cache, tmp_path):
     out = tmp_path / "exp"
     res = CliRunner().invoke(app, ["design", "exp", str(STUDY), "--out", str(out), "--max-iter", "1",
                                    "--certify"])
-    assert res.exit_code in (0, 1), res.output
+    # one iteration does not stabilize the planar study (ρ 15.7 → 5.8): "not converged", exit 1
+    assert res.exit_code == 1, res.output
     assert "Theorem 2" in res.output
-    cert = json.loads((out / "report.json").read_text())["iterations"][0]["certificate"]
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["status"] == "not_converged" and (out / "controller.yaml").is_file()
+    cert = rep["iterations"][0]["certificate"]
     assert cert["theorem"] == "2" and len(cert["max_eigenvalues"]) == 10  # n + 1, n = 2·5 − 1
     assert isinstance(cert["holds"], bool) and 0 < cert["gamma"] < 1
