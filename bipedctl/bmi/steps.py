@@ -8,7 +8,10 @@ diag(L) ≥ 0, in its Schur-reduced form:
   normalization lets W go singular), objective −wµ + η (+ δ·trace W, see below),
   η ≥ ‖Δξ‖² as a scalar constraint. Lemma 1: at the optimum √(1−µ*) = ρ(Â(Δξ*)).
 * H2 step (32)-(36): P ≻ ÂPÂᵀ + B̂B̂ᵀ, X ≻ CPCᵀ, trace X < µ, η ≥ ‖Δξ‖²; X, µ and η
-  are eliminated exactly (at the optimum µ = trace(CPCᵀ), η = ‖Δξ‖²), P = LLᵀ.
+  are eliminated exactly (at the optimum µ = trace(CPCᵀ), η = ‖Δξ‖²), P = LLᵀ, and the
+  Lyapunov inequality is imposed as an equality (+εI): it is tight at the optimum, where a
+  Cholesky slack RRᵀ would vanish and leave Ipopt degenerate constraints (with the slack:
+  7/10 solved, 2–21 s; without: 9/10, 0.5–2 s on n = 17, p = 78).
 
 Why δ·trace(W): where the critical eigenvalues of Â coalesce they are typically
 defective and the W that certifies them grows without bound, so the unregularized NLP
@@ -175,17 +178,20 @@ class H2StepSolver:
         self.n, self.p, self.nd, self.nc, self.w, self.eps = n, p, nd, nc, w, eps
         m = n * (n + 1) // 2
         self._m = m
-        dxi, lL, lR = cs.SX.sym("dxi", p), cs.SX.sym("lL", m), cs.SX.sym("lR", m)
+        dxi, lL = cs.SX.sym("dxi", p), cs.SX.sym("lL", m)
         vecA, dA = cs.SX.sym("vecA", n * n), cs.SX.sym("dA", n * n, p)
         vecB, dB = cs.SX.sym("vecB", n * nd), cs.SX.sym("dB", n * nd, p)
         Cm = cs.SX.sym("C", nc, n)
         A_hat = cs.reshape(vecA + dA @ dxi, n, n)
         B_hat = cs.reshape(vecB + dB @ dxi, n, nd)
-        L, R = _lower(lL, n), _lower(lR, n)
+        L = _lower(lL, n)
         P = L @ L.T
-        lyap = P - A_hat @ P @ A_hat.T - B_hat @ B_hat.T - eps * cs.SX.eye(n) - R @ R.T
+        # the inequality P ≻ ÂPÂᵀ + B̂B̂ᵀ is tight at the optimum (the least P is the
+        # Gramian), so it is imposed as the Lyapunov equation: a slack RRᵀ would vanish there
+        # and make the constraints degenerate
+        lyap = P - A_hat @ P @ A_hat.T - B_hat @ B_hat.T - eps * cs.SX.eye(n)
         mu = cs.trace(Cm @ P @ Cm.T)
-        x = cs.vertcat(dxi, lL, lR)
+        x = cs.vertcat(dxi, lL)
         wp = cs.SX.sym("w")  # w·σ²: the problem is solved with B/σ so that µ starts near 1
         nlp = {"x": x, "p": cs.vertcat(vecA, cs.vec(dA), vecB, cs.vec(dB), cs.vec(Cm), wp),
                "f": wp * mu + cs.dot(dxi, dxi), "g": _lower_entries(lyap, n)}
@@ -193,7 +199,6 @@ class H2StepSolver:
         lbx = -np.inf * np.ones(x.shape[0])
         for k in _diag_positions(n):
             lbx[p + k] = 0.0
-            lbx[p + m + k] = 0.0
         self._lbx = lbx
         self._mu = cs.Function("mu", [x, Cm], [mu])
 
@@ -206,9 +211,8 @@ class H2StepSolver:
         # scale: with B/σ, σ² = the H2² of the start, P and µ are O(1) (µ = σ² µ̃, w̃ = w σ²)
         sigma = np.sqrt(max(np.trace(lin.C @ solve_discrete_lyapunov(A0, B0 @ B0.T) @ lin.C.T), 1e-300))
         B0s = B0 / sigma
-        q = max(1e-6, 1e-6 * np.trace(B0s @ B0s.T) / self.n)
-        P0 = solve_discrete_lyapunov(A0, B0s @ B0s.T + (q + self.eps) * np.eye(self.n))
-        x0 = np.concatenate([dxi0, _lower_vec(_chol(P0)), _lower_vec(np.sqrt(q) * np.eye(self.n))])
+        P0 = solve_discrete_lyapunov(A0, B0s @ B0s.T + self.eps * np.eye(self.n))
+        x0 = np.concatenate([dxi0, _lower_vec(_chol(P0))])
         params = np.concatenate([lin.A.ravel(order="F"), _stack_F(lin.dA),
                                  lin.B.ravel(order="F") / sigma, _stack_F(lin.dB) / sigma,
                                  lin.C.ravel(order="F"), [self.w * sigma**2]])

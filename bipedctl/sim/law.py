@@ -21,7 +21,7 @@ def _reference_data(model: RobotModel, ph, velocities: bool, refine: int = 16, p
     orbit to second order at the nodes. A cubic spline through the nodes alone is poor at
     the phase ends, where the post-impact transient is fast (its dq_d/dθ was 4e-4 off at
     θ⁺ on the planar gait, 1% in the law's Jacobian). Beyond the orbit's θ range (perturbed
-    steps) the end polynomials extrapolate."""
+    steps) the references continue as second-order Taylor polynomials."""
     n = model.n
     q, v, a = cs.MX.sym("q", n), cs.MX.sym("v", n), cs.MX.sym("a", n)
     psi = model["global_variables"](q)
@@ -43,9 +43,21 @@ def _reference_data(model: RobotModel, ph, velocities: bool, refine: int = 16, p
         splines.append(BPoly.from_derivatives(theta, np.stack([Pd, Pdd / thd], axis=1)))
     fine = np.concatenate([np.linspace(theta[k], theta[k + 1], refine, endpoint=False)
                            for k in range(len(theta) - 1)] + [theta[-1:]])
-    step = (theta[-1] - theta[0]) / (len(fine) - 1)
+    # the pad reaches 40 node spacings (17% of the range) beyond each end: casadi's B-spline
+    # does not extrapolate, and perturbed steps overshoot the orbit's θ range
+    step = (theta[-1] - theta[0]) / (len(theta) - 1)
     grid = np.concatenate([theta[0] - step * np.arange(pad, 0, -1), fine, theta[-1] + step * np.arange(1, pad + 1)])
-    return grid, np.hstack([sp(grid) for sp in splines])
+    return grid, np.hstack([_taylor_extended(sp, grid, theta[0], theta[-1]) for sp in splines])
+
+
+def _taylor_extended(sp, grid: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """sp on [lo, hi]; outside, its second-order Taylor polynomial at the nearer end (C² at
+    the junction; a quintic piece extrapolated far from its interval runs away)."""
+    out = sp(np.clip(grid, lo, hi))
+    for end, mask in ((lo, grid < lo), (hi, grid > hi)):
+        d = (grid[mask] - end)[:, None]
+        out[mask] = sp(end) + sp(end, 1) * d + 0.5 * sp(end, 2) * d**2
+    return out
 
 
 class PhaseLaw:
