@@ -10,8 +10,9 @@ diag(L) ≥ 0, in its Schur-reduced form:
 * H2 step (32)-(36): P ≻ ÂPÂᵀ + B̂B̂ᵀ, X ≻ CPCᵀ, trace X < µ, η ≥ ‖Δξ‖²; X, µ and η
   are eliminated exactly (at the optimum µ = trace(CPCᵀ), η = ‖Δξ‖²), P = LLᵀ, and the
   Lyapunov inequality is imposed as an equality (+εI): it is tight at the optimum, where a
-  Cholesky slack RRᵀ would vanish and leave Ipopt degenerate constraints (with the slack:
-  7/10 solved, 2–21 s; without: 9/10, 0.5–2 s on n = 17, p = 78).
+  Cholesky slack RRᵀ would vanish and leave Ipopt degenerate constraints (slack form alone:
+  7/10 solved, 2–21 s; equality form: 9/10, 0.5–2 s on n = 17, p = 78). The slack form
+  stays as the fallback for starts where the equality form stalls.
 
 Why δ·trace(W): where the critical eigenvalues of Â coalesce they are typically
 defective and the W that certifies them grows without bound, so the unregularized NLP
@@ -21,6 +22,7 @@ bounded at a bias of ≈ √δ in the step objective (DESIGN.md §3, measured th
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -171,14 +173,27 @@ def _stack_F(dA: np.ndarray) -> np.ndarray:
 
 class H2StepSolver:
     """The H2 BMI step (32)-(36) for fixed (n, p, nd, nc): min wµ + η, with
-    µ = trace(CPCᵀ) bounding ‖T_dc‖²_H2 of the linearized model after the step."""
+    µ = trace(CPCᵀ) bounding ‖T_dc‖²_H2 of the linearized model after the step.
+
+    Two forms of the Lyapunov inequality: the equality P = ÂPÂᵀ + B̂B̂ᵀ + εI (tight at the
+    optimum; fast and accurate) first, and, when Ipopt does not solve that one to a stable
+    Â, the slack form P − ÂPÂᵀ − B̂B̂ᵀ − εI = RRᵀ (slower, degenerate at the optimum, but
+    it recovers the starts where the equality form stalls). Each NLP is built once, the
+    slack form only when first needed."""
 
     def __init__(self, n: int, p: int, nd: int, nc: int, *, w: float = 0.1,
                  eps: float = 1e-10, max_iter: int = 300) -> None:
         self.n, self.p, self.nd, self.nc, self.w, self.eps = n, p, nd, nc, w, eps
-        m = n * (n + 1) // 2
-        self._m = m
-        dxi, lL = cs.SX.sym("dxi", p), cs.SX.sym("lL", m)
+        self.max_iter = max_iter
+        self._m = n * (n + 1) // 2
+        self._forms: dict[bool, tuple] = {}
+        self._form(slack=False)
+
+    def _form(self, slack: bool) -> tuple:
+        if slack in self._forms:
+            return self._forms[slack]
+        n, p, nd, nc, m = self.n, self.p, self.nd, self.nc, self._m
+        dxi, lL, lR = cs.SX.sym("dxi", p), cs.SX.sym("lL", m), cs.SX.sym("lR", m if slack else 0)
         vecA, dA = cs.SX.sym("vecA", n * n), cs.SX.sym("dA", n * n, p)
         vecB, dB = cs.SX.sym("vecB", n * nd), cs.SX.sym("dB", n * nd, p)
         Cm = cs.SX.sym("C", nc, n)
@@ -186,48 +201,60 @@ class H2StepSolver:
         B_hat = cs.reshape(vecB + dB @ dxi, n, nd)
         L = _lower(lL, n)
         P = L @ L.T
-        # the inequality P ≻ ÂPÂᵀ + B̂B̂ᵀ is tight at the optimum (the least P is the
-        # Gramian), so it is imposed as the Lyapunov equation: a slack RRᵀ would vanish there
-        # and make the constraints degenerate
-        lyap = P - A_hat @ P @ A_hat.T - B_hat @ B_hat.T - eps * cs.SX.eye(n)
+        lyap = P - A_hat @ P @ A_hat.T - B_hat @ B_hat.T - self.eps * cs.SX.eye(n)
+        if slack:
+            R = _lower(lR, n)
+            lyap = lyap - R @ R.T
         mu = cs.trace(Cm @ P @ Cm.T)
-        x = cs.vertcat(dxi, lL)
+        x = cs.vertcat(dxi, lL, lR)
         wp = cs.SX.sym("w")  # w·σ²: the problem is solved with B/σ so that µ starts near 1
         nlp = {"x": x, "p": cs.vertcat(vecA, cs.vec(dA), vecB, cs.vec(dB), cs.vec(Cm), wp),
                "f": wp * mu + cs.dot(dxi, dxi), "g": _lower_entries(lyap, n)}
-        self._solver = cs.nlpsol("h2_step", "ipopt", nlp, {**_IPOPT, "ipopt.max_iter": max_iter})
+        solver = cs.nlpsol(f"h2_step_{'slack' if slack else 'eq'}", "ipopt", nlp,
+                           {**_IPOPT, "ipopt.max_iter": self.max_iter})
         lbx = -np.inf * np.ones(x.shape[0])
         for k in _diag_positions(n):
             lbx[p + k] = 0.0
-        self._lbx = lbx
-        self._mu = cs.Function("mu", [x, Cm], [mu])
+            if slack:
+                lbx[p + m + k] = 0.0
+        self._forms[slack] = (solver, lbx, cs.Function("mu", [x, Cm], [mu]))
+        return self._forms[slack]
 
     def solve(self, lin: Linearization, dxi0: np.ndarray | None = None) -> StepResult:
         dxi0 = np.zeros(self.p) if dxi0 is None else dxi0
-        A0, B0 = lin.A_hat(dxi0), lin.B_hat(dxi0)
-        if spectral_radius(A0) >= 1:
+        if spectral_radius(lin.A_hat(dxi0)) >= 1:
             raise ValueError("the H2 step starts from an exponentially stable design (ρ(A) < 1)")
         t0 = time.perf_counter()
+        res = self._attempt(False, lin, dxi0)
+        if not (res.solver_success and res.rho_hat < 1):
+            alt = self._attempt(True, lin, dxi0)
+            if alt.rho_hat < 1 and (res.rho_hat >= 1 or alt.objective < res.objective):
+                res = alt
+        return dataclasses.replace(res, seconds=time.perf_counter() - t0)
+
+    def _attempt(self, slack: bool, lin: Linearization, dxi0: np.ndarray) -> StepResult:
+        solver, lbx, mu_fn = self._form(slack)
+        n, p = self.n, self.p
+        A0, B0 = lin.A_hat(dxi0), lin.B_hat(dxi0)
         # scale: with B/σ, σ² = the H2² of the start, P and µ are O(1) (µ = σ² µ̃, w̃ = w σ²)
         sigma = np.sqrt(max(np.trace(lin.C @ solve_discrete_lyapunov(A0, B0 @ B0.T) @ lin.C.T), 1e-300))
         B0s = B0 / sigma
-        P0 = solve_discrete_lyapunov(A0, B0s @ B0s.T + self.eps * np.eye(self.n))
-        x0 = np.concatenate([dxi0, _lower_vec(_chol(P0))])
+        q = max(1e-6, 1e-6 * np.trace(B0s @ B0s.T) / n) if slack else 0.0
+        P0 = solve_discrete_lyapunov(A0, B0s @ B0s.T + (q + self.eps) * np.eye(n))
+        x0 = [dxi0, _lower_vec(_chol(P0))] + ([_lower_vec(np.sqrt(q) * np.eye(n))] if slack else [])
         params = np.concatenate([lin.A.ravel(order="F"), _stack_F(lin.dA),
                                  lin.B.ravel(order="F") / sigma, _stack_F(lin.dB) / sigma,
                                  lin.C.ravel(order="F"), [self.w * sigma**2]])
-        sol = self._solver(x0=x0, p=params, lbx=self._lbx, lbg=0, ubg=0)
-        stats = self._solver.stats()
+        sol = solver(x0=np.concatenate(x0), p=params, lbx=lbx, lbg=0, ubg=0)
+        stats = solver.stats()
         x = np.array(sol["x"]).ravel()
-        dxi = x[: self.p]
-        L = np.zeros((self.n, self.n))
-        for k, (i, j) in enumerate(_tril_index(self.n)):
-            L[i, j] = x[self.p + k] * sigma
-        x = np.concatenate([dxi, x[self.p:] * sigma])
-        mu = float(self._mu(x, lin.C))
-        rho = spectral_radius(lin.A_hat(dxi))
+        dxi = x[:p]
+        L = np.zeros((n, n))
+        for k, (i, j) in enumerate(_tril_index(n)):
+            L[i, j] = x[p + k] * sigma
+        mu = float(mu_fn(np.concatenate([dxi, x[p:] * sigma]), lin.C))
         return StepResult(
             dxi=dxi, mu=mu, eta=float(dxi @ dxi), W=L @ L.T,
-            solver_status=stats["return_status"], solver_success=bool(stats["success"]),
-            iterations=int(stats["iter_count"]), seconds=time.perf_counter() - t0,
-            rho_hat=rho, objective=self.w * mu + float(dxi @ dxi))
+            solver_status=stats["return_status"] + (" (slack form)" if slack else ""),
+            solver_success=bool(stats["success"]), iterations=int(stats["iter_count"]), seconds=0.0,
+            rho_hat=spectral_radius(lin.A_hat(dxi)), objective=self.w * mu + float(dxi @ dxi))
