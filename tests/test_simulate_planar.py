@@ -24,21 +24,32 @@ def designed(study, orbit):
     return plant, res
 
 
-def test_simulator_stride_jacobian_matches_poincare(study, orbit):
-    """FD of the event-detecting continuous simulation (nonlinear θ-law, DOP853) vs the
-    discrete map's A at ξ⁰ (ρ ≈ 16), on the section. Measured: 3e-5 relative in most
-    columns, 2e-4 in the worst; the error scales with ε (it is the simulator's FD, not the
-    map, whose own FD check is 5e-8)."""
-    xi = study.layout.xi0
-    plant = PoincarePlant(study.model, orbit, study.layout)
-    sim = RigidSimulator(study.model, orbit, study.layout, xi, rtol=1e-12)
-    xs, eps, U = orbit.x_star, 1e-5, plant.chart
+def test_simulator_stride_jacobian_matches_poincare(study, orbit, designed):
+    """A of the discrete map against an independent code path: central differences
+    (Richardson-extrapolated over ε = 1e-4, 5e-5) of the event-detecting continuous
+    simulation (nonlinear θ-law, DOP853, rtol 1e-12), on the section, at a designed ξ.
+    The difference is the production grid's RK4 error, O(h⁴): measured 1.1e-4 relative on
+    the 240-step grid and 6.5e-6 on the same orbit refined to 480 steps, tested here."""
+    import dataclasses
+
+    from bipedctl.gait.optimize import refine_orbit
+
+    _, res = designed
+    nodes, T, _ = refine_orbit(study.model, orbit.phase("R").law, orbit.mirror, orbit.nodes, orbit.T, 2)
+    fine = dataclasses.replace(orbit, nodes=nodes, T=T)
+    plant = PoincarePlant(study.model, fine, study.layout)
+    sim = RigidSimulator(study.model, fine, study.layout, res.xi, rtol=1e-12)
+    xs, U = fine.x_star, plant.chart
     P = lambda x: sim.run(x0=x, steps=2).samples[-1]  # noqa: E731
-    D = U.T @ np.column_stack([(P(xs + eps * u) - P(xs - eps * u)) / (2 * eps) for u in U.T])
-    A = U.T @ plant.full_jacobians(xi)[0] @ U
-    assert np.abs(D - A).max() < 3e-4 * np.abs(A).max()
+
+    def fd(eps):
+        return U.T @ np.column_stack([(P(xs + eps * u) - P(xs - eps * u)) / (2 * eps) for u in U.T])
+
+    D = (4 * fd(5e-5) - fd(1e-4)) / 3
+    A = U.T @ plant.full_jacobians(res.xi)[0] @ U
+    assert np.abs(D - A).max() < 1e-5 * np.abs(A).max()
     ev = lambda M: np.sort(np.abs(np.linalg.eigvals(M)))[::-1][:3]  # noqa: E731
-    np.testing.assert_allclose(ev(D), ev(A), rtol=1e-4)
+    np.testing.assert_allclose(ev(D), ev(A), rtol=1e-4)  # eigenvalues of a non-normal A move more
 
 
 def test_on_orbit_stays_on_orbit(study, orbit, designed):
