@@ -7,6 +7,7 @@ import typer
 from bipedctl import __version__
 from bipedctl.cli import design, robot
 from bipedctl.cli.analyze import analyze
+from bipedctl.cli.batch import batch
 from bipedctl.cli.gait import gait
 from bipedctl.cli.simulate import simulate
 
@@ -21,6 +22,7 @@ app.add_typer(design.app, name="design")
 app.command()(gait)
 app.command()(analyze)
 app.command()(simulate)
+app.command()(batch)
 
 
 @app.command()
