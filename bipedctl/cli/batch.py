@@ -11,7 +11,7 @@ from typing import Annotated
 import typer
 
 from bipedctl.cli.common import console, handles_bad_input, write_json
-from bipedctl.cli.design import _run
+from bipedctl.cli.design import run_design
 from bipedctl.config.errors import ConfigError
 from bipedctl.config.study import load_study
 
@@ -39,7 +39,7 @@ def batch(studies: Annotated[list[Path], typer.Argument(help="Study YAML files."
             t0 = time.perf_counter()
             start = out / f"{name}-exp" / "controller.yaml" if kind == "h2" else None
             try:
-                _run(kind, path, folder, start, {}, False)
+                run_design(kind, path, folder, start, {}, False)
             except typer.Exit as stop:
                 if stop.exit_code not in (0, 1):
                     raise

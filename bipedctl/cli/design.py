@@ -68,8 +68,10 @@ def _row_printer(table_title: str):
     return show
 
 
-def _run(kind: str, study: Path | None, out: Path, start: Path | None, overrides: dict,
-         resume: bool, certify: bool = False) -> None:
+def run_design(kind: str, study: Path | None, out: Path, start: Path | None, overrides: dict,
+               resume: bool, certify: bool = False) -> None:
+    """One exp or H2 design of a study into ``out`` (report, controller, plot, checkpoint);
+    raises typer.Exit(1) when it does not converge."""
     st = Study.open(study, start)
     t0 = time.perf_counter()
     orbit = st.orbit_or_exit()
@@ -135,7 +137,7 @@ def exp(study: StudyArg = None, out: OutOpt = Path("out/design-exp"),
     """Exponential stabilization (Section IV): iterate until ρ(A(ξ)) < target."""
     if step not in (None, "relaxed", "paper"):
         raise ConfigError("--step", "", "expected 'relaxed' or 'paper'")
-    _run("exp", study, out, controller, {"w": w, "max_iter": max_iter, "target_rho": target_rho,
+    run_design("exp", study, out, controller, {"w": w, "max_iter": max_iter, "target_rho": target_rho,
                                          "step": step}, resume, certify)
 
 
@@ -152,4 +154,4 @@ def h2(study: StudyArg = None, out: OutOpt = Path("out/design-h2"),
     ctrl = from_ / "controller.yaml"
     if not ctrl.is_file():
         raise ConfigError(str(ctrl), "", "no designed controller here (run `bipedctl design exp` first)")
-    _run("h2", study, out, ctrl, {"w": w, "max_iter": max_iter}, resume, certify)
+    run_design("h2", study, out, ctrl, {"w": w, "max_iter": max_iter}, resume, certify)

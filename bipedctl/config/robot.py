@@ -99,6 +99,37 @@ class Subsystem(Strict):
     global_variables: list[Name] = []
 
 
+def partition_errors(groups: dict[str, Subsystem], coords: list[str], actuated: set[str],
+                     gv_names: list[str]) -> tuple[list[tuple[str, str]], dict[str, str], dict[str, str]]:
+    """Errors of a grouping into subsystems (unknown names, a coordinate claimed twice, an
+    actuator that is not an actuated joint of its own subsystem) as (key path, message),
+    with the owner of each coordinate and the subsystem driving each actuator."""
+    errs, owner, driver = [], {}, {}
+    for sname, sub in groups.items():
+        for k, c in enumerate(sub.coordinates):
+            if c not in coords:
+                errs.append((f"subsystems.{sname}.coordinates[{k}]", f"unknown coordinate {c!r}"))
+            elif c in owner:
+                errs.append((f"subsystems.{sname}.coordinates[{k}]",
+                             f"coordinate {c!r} already belongs to subsystem {owner[c]!r}"))
+            else:
+                owner[c] = sname
+        for k, a in enumerate(sub.actuators):
+            if a not in coords:
+                errs.append((f"subsystems.{sname}.actuators[{k}]", f"unknown joint {a!r}"))
+            elif a not in actuated:
+                errs.append((f"subsystems.{sname}.actuators[{k}]", f"joint {a!r} is not actuated"))
+            elif a not in sub.coordinates:
+                errs.append((f"subsystems.{sname}.actuators[{k}]",
+                             f"actuator {a!r} is not one of this subsystem's coordinates"))
+            else:
+                driver[a] = sname
+        for k, g in enumerate(sub.global_variables):
+            if g not in gv_names:
+                errs.append((f"subsystems.{sname}.global_variables[{k}]", f"unknown global variable {g!r}"))
+    return errs, owner, driver
+
+
 class RobotSpec(Strict):
     name: str
     description: str = ""
@@ -182,27 +213,8 @@ class RobotSpec(Strict):
             if g.link not in by_name:
                 errs.append((f"global_variables[{i}].link", f"unknown link {g.link!r}"))
         actuated = {j.name for lk in self.links for j in lk.joints if j.actuated}
-        owner: dict[str, str] = {}
-        for sname, sub in self.subsystems.items():
-            for k, c in enumerate(sub.coordinates):
-                if c not in coords:
-                    errs.append((f"subsystems.{sname}.coordinates[{k}]", f"unknown coordinate {c!r}"))
-                elif c in owner:
-                    errs.append((f"subsystems.{sname}.coordinates[{k}]",
-                                 f"coordinate {c!r} already belongs to subsystem {owner[c]!r}"))
-                else:
-                    owner[c] = sname
-            for k, a in enumerate(sub.actuators):
-                if a not in coords:
-                    errs.append((f"subsystems.{sname}.actuators[{k}]", f"unknown joint {a!r}"))
-                elif a not in actuated:
-                    errs.append((f"subsystems.{sname}.actuators[{k}]", f"joint {a!r} is not actuated"))
-                elif a not in sub.coordinates:
-                    errs.append((f"subsystems.{sname}.actuators[{k}]",
-                                 f"actuator {a!r} is not one of this subsystem's coordinates"))
-            for k, g in enumerate(sub.global_variables):
-                if g not in gv_names:
-                    errs.append((f"subsystems.{sname}.global_variables[{k}]", f"unknown global variable {g!r}"))
+        sub_errs, owner, _ = partition_errors(self.subsystems, coords, actuated, gv_names)
+        errs += sub_errs
         missing = [c for c in coords if c not in owner]
         if self.subsystems and missing:
             errs.append(("subsystems", f"coordinates owned by no subsystem: {missing}"))

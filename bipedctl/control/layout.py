@@ -20,6 +20,7 @@ import numpy as np
 from bipedctl.config.controller import FAMILY_KINDS, ControllerSpec
 from bipedctl.config.errors import ConfigError
 from bipedctl.config.loader import load_spec
+from bipedctl.config.robot import Subsystem, partition_errors
 from bipedctl.model.robot import STANCES, RobotModel
 
 
@@ -59,50 +60,37 @@ class Entry:
 
 
 def _resolve(model: RobotModel, spec: ControllerSpec, file: str) -> list[LocalSignals]:
-    robot_subs, n_act = model.spec.subsystems, set(model.actuators)
-    gv, out, owner, driver = model.global_variable_names, [], {}, {}
+    """Each controller subsystem's signals (its own, or the robot's subsystem of that name),
+    checked as a partition of the robot's coordinates and actuators."""
+    robot_subs, groups = model.spec.subsystems, {}
     for name, sub in spec.subsystems.items():
-        key = f"subsystems.{name}"
         base = robot_subs.get(name)
         fields = {}
         for f in ("coordinates", "actuators", "global_variables"):
             val = getattr(sub, f)
             if val is None and base is None:
-                raise ConfigError(file, key, f"the robot has no subsystem {name!r} (it has "
+                raise ConfigError(file, f"subsystems.{name}", f"the robot has no subsystem {name!r} (it has "
                                   f"{sorted(robot_subs)}): give its coordinates and actuators")
             fields[f] = list(val if val is not None else getattr(base, f))
-        for k, c in enumerate(fields["coordinates"]):
-            if c not in model.coordinates:
-                raise ConfigError(file, f"{key}.coordinates[{k}]", f"unknown coordinate {c!r}")
-            if c in owner:
-                raise ConfigError(file, f"{key}.coordinates[{k}]",
-                                  f"coordinate {c!r} already belongs to subsystem {owner[c]!r}")
-            owner[c] = name
-        for k, a in enumerate(fields["actuators"]):
-            if a not in n_act:
-                raise ConfigError(file, f"{key}.actuators[{k}]", f"{a!r} is not an actuated joint")
-            if a not in fields["coordinates"]:
-                raise ConfigError(file, f"{key}.actuators[{k}]",
-                                  f"actuator {a!r} is not one of this subsystem's coordinates")
-            driver[a] = name
-        for k, g in enumerate(fields["global_variables"]):
-            if g not in gv:
-                raise ConfigError(file, f"{key}.global_variables[{k}]", f"unknown global variable {g!r}")
+        groups[name] = Subsystem.model_construct(**fields)  # names are checked below
         kinds = FAMILY_KINDS[spec.family]
         for k, kind in enumerate(sub.free or ()):
             if kind not in kinds:
-                raise ConfigError(file, f"{key}.free[{k}]",
+                raise ConfigError(file, f"subsystems.{name}.free[{k}]",
                                   f"{kind!r} is not a block of family {spec.family} (it has {list(kinds)})")
         for ph, blocks in sub.phases.items():
             for kind in FAMILY_KINDS["output_pd"] + FAMILY_KINDS["state_feedback"]:
                 if getattr(blocks, kind) is not None and kind not in kinds:
-                    raise ConfigError(file, f"{key}.phases.{ph}.{kind}",
+                    raise ConfigError(file, f"subsystems.{name}.phases.{ph}.{kind}",
                                       f"{kind!r} is not a block of family {spec.family} (it has {list(kinds)})")
-        out.append(LocalSignals(name, **fields))
+    errs, _, driver = partition_errors(groups, model.coordinates, set(model.actuators),
+                                       model.global_variable_names)
+    if errs:
+        raise ConfigError(file, *errs[0])
     missing = [a for a in model.actuators if a not in driver]
     if missing:
         raise ConfigError(file, "subsystems", f"actuators driven by no subsystem: {missing}")
-    return out
+    return [LocalSignals(name, g.coordinates, g.actuators, g.global_variables) for name, g in groups.items()]
 
 
 def _initial(spec: ControllerSpec, loc: LocalSignals) -> dict[str, np.ndarray]:
