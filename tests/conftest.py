@@ -51,3 +51,28 @@ def orbit(study):
     return study.orbit()
 
 
+
+
+@pytest.fixture(scope="session")
+def planar_plant(study, orbit):
+    from bipedctl.poincare import PoincarePlant
+
+    return PoincarePlant(study.model, orbit, study.layout)
+
+
+@pytest.fixture(scope="session")
+def planar_design(planar_plant, study):
+    """design(target_rho, max_iter): a converged planar exp design (w = 0.1), memoized."""
+    from bipedctl.bmi import design_exp
+
+    done = {}
+
+    def design(target_rho: float, max_iter: int):
+        key = (target_rho, max_iter)
+        if key not in done:
+            res = design_exp(planar_plant, study.layout.xi0, w=0.1, max_iter=max_iter, target_rho=target_rho)
+            assert res.status == "converged"
+            done[key] = res
+        return done[key]
+
+    return design

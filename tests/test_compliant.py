@@ -8,10 +8,8 @@ import pytest
 from test_pipeline_planar import STUDY
 from typer.testing import CliRunner
 
-from bipedctl.bmi import design_exp
 from bipedctl.cli.main import app
 from bipedctl.config.contact import ContactSpec
-from bipedctl.poincare import PoincarePlant
 from bipedctl.sim import CompliantSimulator
 from bipedctl.sim.law import posture_law
 
@@ -19,11 +17,8 @@ runner = CliRunner()
 
 
 @pytest.fixture(scope="module")
-def robust_design(study, orbit):
-    plant = PoincarePlant(study.model, orbit, study.layout)
-    res = design_exp(plant, study.layout.xi0, w=0.1, max_iter=15, target_rho=0.4)
-    assert res.status == "converged"
-    return res
+def robust_design(planar_design):
+    return planar_design(0.4, 15)
 
 
 def test_drop_test_settles_at_millimetre_penetration(study, orbit):

@@ -8,7 +8,6 @@ import pytest
 from test_pipeline_planar import STUDY
 from typer.testing import CliRunner
 
-from bipedctl.bmi import design_exp
 from bipedctl.cli.main import app
 from bipedctl.poincare import PoincarePlant
 from bipedctl.sim import RigidSimulator
@@ -17,11 +16,8 @@ runner = CliRunner()
 
 
 @pytest.fixture(scope="module")
-def designed(study, orbit):
-    plant = PoincarePlant(study.model, orbit, study.layout)
-    res = design_exp(plant, study.layout.xi0, w=0.1, max_iter=10, target_rho=0.97)
-    assert res.status == "converged"
-    return plant, res
+def designed(planar_plant, planar_design):
+    return planar_plant, planar_design(0.97, 10)
 
 
 def test_simulator_stride_jacobian_matches_poincare(study, orbit, designed):
