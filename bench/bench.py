@@ -7,8 +7,9 @@ The simulator figures use the shipped 3D design results/biped3d-exp/controller.y
 planar design made here (exp to ρ < 0.4).
 """
 
-from __future__ import annotations
+from __future__ import annotations  # noqa: I001
 
+import bipedctl  # noqa: F401  (first: it sets the BLAS thread count before numpy loads)
 import json
 import time
 from pathlib import Path

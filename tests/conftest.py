@@ -1,3 +1,4 @@
+import bipedctl  # noqa: F401, I001  (first: it sets the BLAS thread count before numpy loads)
 import numpy as np
 import pytest
 

@@ -6,7 +6,7 @@ import pinocchio as pin
 import pytest
 from scipy.integrate import solve_ivp
 
-from bipedctl.model.robot import STANCES
+from bipedctl.model.robot import STANCES, lagrangian_inverse_dynamics
 
 AXES = {"x": 0, "y": 1, "z": 2}
 
@@ -58,6 +58,22 @@ def test_extended_dynamics_match_pinocchio(model, rng):
                                    atol=1e-9, rtol=1e-10)
         pin.centerOfMass(pm, data, qe)
         np.testing.assert_allclose(np.array(model["com_ext"](qe)).ravel(), data.com[0], atol=1e-12)
+
+
+@pytest.mark.parametrize("stance", STANCES)
+def test_virtual_work_dynamics_equal_lagrangian(model, rng, stance):
+    """The virtual-work ID equals d/dt ∂T/∂q̇ − ∂T/∂q + ∂V/∂q of the model's own energies."""
+    import casadi as cs
+
+    n = model.n
+    q, qd, qdd = cs.SX.sym("q", n), cs.SX.sym("qd", n), cs.SX.sym("qdd", n)
+    T, V = model[f"energy_{stance}"](q, qd)
+    lagrange = cs.Function("lagrange", [q, qd, qdd], [lagrangian_inverse_dynamics(T, V, q, qd, qdd)])
+    for _ in range(5):
+        args = rng.uniform(-1, 1, n), rng.uniform(-2, 2, n), rng.normal(size=n)
+        expected = np.array(lagrange(*args)).ravel()
+        got = np.array(model[f"inverse_dynamics_{stance}"](*args)).ravel()
+        np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
 
 
 def test_total_mass_and_layout(model3d):

@@ -30,6 +30,7 @@ class GaitSpec(BaseModel):
     max_iter: PositiveInt = 3000
     expand: bool = False  # expand the whole NLP to SX (faster iterations, slow and big to build)
     fixed_point_tol: PositiveFloat = 1e-7
+    timing_tol: PositiveFloat = 1e-4  # relative error of the refined orbit's step length and duration
 
     @model_validator(mode="after")
     def _one_timing(self):

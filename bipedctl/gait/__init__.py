@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import hashlib
-import os
 from pathlib import Path
 
+from bipedctl.codegen import cache_dir
 from bipedctl.config.gait import GaitSpec
 from bipedctl.config.loader import load_spec
 from bipedctl.gait.orbit import Orbit, PhaseOrbit
@@ -24,7 +24,3 @@ def orbit_key(robot_path: Path, gait_path: Path) -> str:
     """Content hash of what an orbit is built from (the cache key)."""
     h = hashlib.sha256(ORBIT_FORMAT + Path(robot_path).read_bytes() + b"\0" + Path(gait_path).read_bytes())
     return h.hexdigest()[:16]
-
-
-def cache_dir() -> Path:
-    return Path(os.environ.get("BIPEDCTL_CACHE", Path.home() / ".cache" / "bipedctl"))

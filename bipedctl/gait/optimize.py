@@ -199,8 +199,11 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
     _, pL, _, vL = feet(qN, vN)
     add(pL[2], 0, 0)  # guard: left foot on the ground ...
     add(vL[2], -np.inf, -0.02)  # ... and descending
-    add(pL[1] - spec.length, 0, 0)
-    add(spec.length / T - spec.speed, 0, 0) if spec.step_duration is None else add(T - spec.step_duration, 0, 0)
+    # step length and duration targets as parameters: the refined orbit's RK4 error shifts
+    # both slightly, and a warm re-solve with corrected targets removes that offset
+    targets = cs.MX.sym("targets", 2)
+    add(pL[1] - targets[0], 0, 0)
+    add(T - targets[1], 0, 0)
     if model.n_translation == 3 and spec.step_width is not None:
         add(pL[0] + spec.step_width, 0, 0)
     add(v_lift[2], 0.02, np.inf)  # the trailing foot leaves the ground
@@ -262,7 +265,7 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
     p_obj = cs.MX.sym("p_obj")  # 0: effort only; 1: CMT + effort regularization
     f = ((1 - p_obj) * 10 * effort + p_obj * (cmt + spec.effort_weight * effort)
          + spec.rate_weight * rate)
-    nlp = {"x": w, "p": p_obj, "f": f, "g": cs.vertcat(*g)}
+    nlp = {"x": w, "p": cs.vertcat(p_obj, targets), "f": f, "g": cs.vertcat(*g)}
     opts = {"ipopt.print_level": print_level, "print_time": False, "ipopt.sb": "yes",
             "ipopt.max_iter": spec.max_iter, "ipopt.tol": 1e-7, "ipopt.constr_viol_tol": 1e-10,
             "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_iter": 5,
@@ -279,35 +282,53 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
             print(f"initial guess: constraint at line {line}: max violation {v.max():.3g}")
             i0 += size
     stages_log = []
-    passes = [0.0] if spec.objective == "effort" else [0.0, 1.0]
-    sol = None
-    for p in passes:
+    goal = np.array([spec.length, T0])  # what the refined orbit must have
+    wg_cold = wg
+
+    def run(p: float, name: str, x0: np.ndarray, tgt: np.ndarray):
         t0 = time.perf_counter()
-        sol = solver(x0=wg, p=p, lbx=lbw, ubx=ubw, lbg=lbg_, ubg=ubg_)
+        sol = solver(x0=x0, p=np.concatenate([[p], tgt]), lbx=lbw, ubx=ubw, lbg=lbg_, ubg=ubg_)
         st = solver.stats()
-        stages_log.append({"objective": "effort" if p == 0 else "cmt", "status": st["return_status"],
+        stages_log.append({"objective": name, "status": st["return_status"],
                            "iterations": st["iter_count"], "seconds": time.perf_counter() - t0})
         if log:
-            log(f"gait NLP ({stages_log[-1]['objective']}): {st['return_status']} in "
-                f"{st['iter_count']} iterations, {stages_log[-1]['seconds']:.1f} s")
+            log(f"gait NLP ({name}): {st['return_status']} in {st['iter_count']} iterations, "
+                f"{stages_log[-1]['seconds']:.1f} s")
+        return sol, bool(st["success"])
+
+    # the CMT optimum straight from the cold guess; effort first only if that fails
+    p_final = 0.0 if spec.objective == "effort" else 1.0
+    sol, ok = run(p_final, spec.objective, wg_cold, goal)
+    if not ok and p_final == 1.0:
+        sol, ok = run(0.0, "effort", wg_cold, goal)
+        if ok:
+            sol, ok = run(1.0, "cmt", np.array(sol["x"]).ravel(), goal)
+    targets_now = goal.copy()
+    for correction in range(3 if spec.substeps > 1 else 1):
         wg = np.array(sol["x"]).ravel()
-        if not st["success"]:
+        Xs = wg[: X.numel()].reshape((2 * n, N + 1), order="F")
+        Ts = float(wg[X.numel() + A.numel()])
+        al_s = wg[X.numel() + A.numel() + 1: X.numel() + A.numel() + 1 + alpha.numel()].reshape(
+            (m, d + 1), order="F")
+        theta_range = (float(c @ Xs[:n, 0]), float(c @ Xs[:n, N]))
+        gval = np.array(sol["g"]).ravel()
+        viol = float(np.max(np.maximum(lbg_ - gval, 0) + np.maximum(gval - ubg_, 0)))
+        resid = 0.0
+        if spec.substeps == 1 or not ok:
             break
-    Xs = wg[: X.numel()].reshape((2 * n, N + 1), order="F")
-    Ts = float(wg[X.numel() + A.numel()])
-    al_s = wg[X.numel() + A.numel() + 1: X.numel() + A.numel() + 1 + alpha.numel()].reshape(
-        (m, d + 1), order="F")
-    theta_range = (float(c @ Xs[:n, 0]), float(c @ Xs[:n, N]))
-    gval = np.array(sol["g"]).ravel()
-    viol = float(np.max(np.maximum(lbg_ - gval, 0) + np.maximum(gval - ubg_, 0)))
-    resid = 0.0
-    if spec.substeps > 1:
         t0 = time.perf_counter()
         law = FeedforwardLaw(al_s, c, theta_range)
         Xs, Ts, resid = refine_orbit(model, law, S, Xs, Ts, spec.substeps)
+        got = np.array([float(feet(Xs[:n, -1], Xs[n:, -1])[1][1]), Ts])
         if log:
-            log(f"orbit refined to {Xs.shape[1] - 1} RK4 steps: fixed-point residual {resid:.1e} "
-                f"({time.perf_counter() - t0:.1f} s)")
+            log(f"orbit refined to {Xs.shape[1] - 1} RK4 steps: fixed-point residual {resid:.1e}, "
+                f"step {got[0]:.5f} m in {got[1]:.5f} s ({time.perf_counter() - t0:.1f} s)")
+        offset = goal - got
+        if np.all(np.abs(offset) <= spec.timing_tol * goal) or correction == 2:
+            break
+        # the coarse grid's error is nearly constant: aim the NLP past the goal by it
+        targets_now = targets_now + offset
+        sol, ok = run(p_final, f"{spec.objective}, corrected targets", wg, targets_now)
     return GaitSolution(Xs, Ts, al_s, c, theta_range, stages_log[-1]["status"],
                         sum(s["iterations"] for s in stages_log), time.perf_counter() - t_start,
                         max(viol, resid), spec.objective, stages_log)

@@ -4,9 +4,10 @@ pinned-stance dynamics in body-part coordinates, and the rigid impact maps.
 Coordinates are named by body part, not by stance/swing: q (pinned, n DOF) is the
 base rotations then the joints; the extended q_e prepends the base translations.
 Stance "R" pins the right foot at the world origin (its translation components),
-"L" the left foot. The Euler-Lagrange equations are formed from the Lagrangian by
-automatic differentiation, ID(q, q̇, q̈) = d/dt ∂T/∂q̇ − ∂T/∂q + ∂V/∂q, and the
-same function gives M = ∂ID/∂q̈ and the bias h = ID(q, q̇, 0) = C q̇ + G.
+"L" the left foot. The Euler-Lagrange equations are formed in virtual-work (Kane)
+form, ID(q, q̇, q̈) = Σ_links J_vᵀ m (a + g e_z) + J_ωᵀ (I ω̇ + ω × I ω), which equals
+d/dt ∂T/∂q̇ − ∂T/∂q + ∂V/∂q at about half the expression size (no second derivative
+of T); the same function gives M = ∂ID/∂q̈ and the bias h = ID(q, q̇, 0) = C q̇ + G.
 """
 
 from __future__ import annotations
@@ -38,6 +39,21 @@ def lagrangian_inverse_dynamics(T, V, q, qd, qdd) -> cs.SX:
     return cs.jtimes(p, q, qd) + cs.jtimes(p, qd, qdd) - cs.gradient(T, q) + cs.gradient(V, q)
 
 
+def virtual_work_inverse_dynamics(spec: RobotSpec, coms, rotations, omegas, q, qd, qdd) -> cs.SX:
+    """ID = Σ_i J_v,iᵀ m_i (a_i + g e_z) + J_ω,iᵀ (I_i ω̇_i + ω_i × I_i ω_i), I_i = R_i I_i,body R_iᵀ,
+    from each link's world COM c_i(q), rotation R_i(q) and angular velocity ω_i(q, q̇)."""
+    tau = cs.SX.zeros(q.shape[0])
+    gz = cs.DM([0, 0, spec.gravity])
+    for lk, c, R, w in zip(spec.links, coms, rotations, omegas, strict=True):
+        v = cs.jtimes(c, q, qd)
+        a = cs.jtimes(v, q, qd) + cs.jtimes(v, qd, qdd)
+        wdot = cs.jtimes(w, q, qd) + cs.jtimes(w, qd, qdd)
+        Iw = R @ cs.DM(lk.inertia) @ R.T
+        tau += cs.jacobian(c, q).T @ (lk.mass * (a + gz))
+        tau += cs.jacobian(w, qd).T @ (Iw @ wdot + cs.cross(w, Iw @ w))
+    return tau
+
+
 def _energies(spec: RobotSpec, qe, qde):
     poses = link_poses(spec, qe, qde)
     T = 0
@@ -52,6 +68,12 @@ def _energies(spec: RobotSpec, qe, qde):
         V += lk.mass * spec.gravity * ps.com[2]
         com += lk.mass * ps.com
     return T, V, com / mtot, poses
+
+
+def _link_motion(spec: RobotSpec, poses):
+    """Per link (in spec order): world COM, rotation and angular velocity."""
+    return ([poses[lk.name].com for lk in spec.links], [poses[lk.name].rotation for lk in spec.links],
+            [poses[lk.name].omega for lk in spec.links])
 
 
 @dataclass
@@ -117,7 +139,8 @@ def build_model(spec: RobotSpec) -> RobotModel:
     # -- extended (floating-base) dynamics M_e, h_e -----------------------
     qe, qde, qdde = cs.SX.sym("qe", ne), cs.SX.sym("qde", ne), cs.SX.sym("qdde", ne)
     Te, Ve, com_e, poses = _energies(spec, qe, qde)
-    ide = lagrangian_inverse_dynamics(Te, Ve, qe, qde, qdde)
+    motion_e = _link_motion(spec, poses)
+    ide = virtual_work_inverse_dynamics(spec, *motion_e, qe, qde, qdde)
     Me = cs.jacobian(ide, qdde)
     he = cs.substitute(ide, qdde, cs.SX.zeros(ne))
     fn["mass_matrix_ext"] = cs.Function("mass_matrix_ext", [qe], [cs.cse(Me)], ["qe"], ["M"])
@@ -162,7 +185,10 @@ def build_model(spec: RobotSpec) -> RobotModel:
         fn[f"base_{s}"] = cs.Function(f"base_{s}", [q, qd], [qe_s, qde_s], ["q", "qd"], ["qe", "qde"])
         T, V, com, pr, pl = cs.substitute([Te, Ve, com_e, foot_pos_e["R"], foot_pos_e["L"]],
                                           [cs.vertcat(qe, qde)], [cs.vertcat(qe_s, qde_s)])
-        ids = lagrangian_inverse_dynamics(T, V, q, qd, qdd)
+        nl = len(spec.links)
+        moved = cs.substitute([*motion_e[0], *motion_e[1], *motion_e[2]],
+                              [cs.vertcat(qe, qde)], [cs.vertcat(qe_s, qde_s)])
+        ids = virtual_work_inverse_dynamics(spec, moved[:nl], moved[nl:2 * nl], moved[2 * nl:], q, qd, qdd)
         M = cs.jacobian(ids, qdd)
         h = cs.substitute(ids, qdd, cs.SX.zeros(n))
         fn[f"inverse_dynamics_{s}"] = cs.Function(

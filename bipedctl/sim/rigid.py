@@ -15,6 +15,7 @@ import casadi as cs
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from bipedctl.codegen import compiled
 from bipedctl.control.layout import ControllerLayout
 from bipedctl.gait.orbit import Orbit
 from bipedctl.model.kinematics import AXIS_INDEX
@@ -57,7 +58,8 @@ class RigidSimulator:
                  friction: float = 0.6, min_hip_height: float = 0.5, rtol: float = 1e-8,
                  compile: bool = False) -> None:
         """``compile`` generates and compiles C for the closed-loop dynamics (about 3 s per
-        phase with gcc -O1, then 4× faster evaluations: worth it for long runs)."""
+        phase with gcc -O1 the first time, cached after; 4× faster evaluations: worth it
+        for long runs)."""
         self.model, self.orbit, self.friction = model, orbit, friction
         self.laws = {s: PhaseLaw(model, orbit, layout, s, xi) for s in ("R", "L")}
         self.min_hip_height, self.rtol = min_hip_height, rtol
@@ -69,8 +71,8 @@ class RigidSimulator:
             x = cs.MX.sym("x", 2 * model.n)
             q, v = x[: model.n], x[model.n:]
             qdd = model[f"forward_dynamics_{s}"](q, v, self.laws[s].fn(x))
-            opts = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"]}} if compile else {}
-            self._dyn[s] = cs.Function(f"dyn_{s}", [x], [qdd, model[f"grf_{s}"](q, v, qdd)], opts)
+            dyn = cs.Function(f"dyn_{s}", [x], [qdd, model[f"grf_{s}"](q, v, qdd)])
+            self._dyn[s] = compiled(dyn) if compile else dyn
 
     def _vcom(self, s, x):
         n = self.model.n
