@@ -51,6 +51,8 @@ class IterationRecord:
     seconds: float
     step_scale: float = 1.0  # fraction of Δξ* accepted by the real-ρ backtracking
     certificate: dict | None = None  # Theorem 2/3's conditions at the iterate (``certify``)
+    w: float = 0.0  # the weight this step was solved with (the trust region, see _trust_step)
+    retries: int = 0  # re-solves with w/10 before a fraction of the step helped
 
 
 @dataclass
@@ -74,23 +76,30 @@ Callback = Callable[[IterationRecord, np.ndarray], None]
 Certifier = Callable[[np.ndarray, np.ndarray, float], dict]  # (ξ^ℓ, Δξ*, µ*) ↦ report
 
 
-def _record(k: int, lin: Linearization, step: StepResult, t0: float,
-            scale: float = 1.0, certificate: dict | None = None) -> IterationRecord:
-    ev = Evaluation.of(lin)
-    return IterationRecord(k, ev.spectral_radius, ev.eigenvalues, ev.h2_norm,
-                           scale * step.step_norm, step.mu, step.eta, step.rho_hat,
-                           step.objective, step.solver_status, step.iterations, step.seconds,
-                           time.perf_counter() - t0, scale, certificate)
+@dataclass(frozen=True)
+class _Trial:
+    """A step accepted by the real model: the new point, its fraction of Δξ*, how it was solved."""
+
+    xi: np.ndarray
+    lin: Linearization
+    scale: float
+    step: StepResult
+    w: float
+    retries: int
+    certificate: dict | None
 
 
-def _accept(records: list[IterationRecord], lin: Linearization, step: StepResult, t0: float,
-            scale: float, xi: np.ndarray, on_iteration: Callback | None,
-            certificate: dict | None = None) -> IterationRecord:
+def _accept(records: list[IterationRecord], trial: _Trial, t0: float,
+            on_iteration: Callback | None) -> IterationRecord:
     """Record an accepted iteration and report it (the checkpoint hook)."""
-    rec = _record(len(records) + 1, lin, step, t0, scale, certificate)
+    ev, step = Evaluation.of(trial.lin), trial.step
+    rec = IterationRecord(len(records) + 1, ev.spectral_radius, ev.eigenvalues, ev.h2_norm,
+                          trial.scale * step.step_norm, step.mu, step.eta, step.rho_hat,
+                          step.objective, step.solver_status, step.iterations, step.seconds,
+                          time.perf_counter() - t0, trial.scale, trial.certificate, trial.w, trial.retries)
     records.append(rec)
     if on_iteration:
-        on_iteration(rec, xi.copy())
+        on_iteration(rec, trial.xi.copy())
     return rec
 
 
@@ -113,6 +122,32 @@ def _backtrack(plant: Plant, xi: np.ndarray, dxi: np.ndarray,
     return None
 
 
+def _trust_step(solve: Callable[[float], StepResult], usable: Callable[[StepResult, float], str | None],
+                plant: Plant, xi: np.ndarray, d: np.ndarray, better: Callable[[Linearization], bool],
+                w: float, certify: Certifier | None, retries: int = 4) -> _Trial | str:
+    """Solve the step with weight ``w``; when no fraction of it is ``better`` for the real
+    model, re-solve with w/10 (a smaller w is a shorter step: a trust region), up to
+    ``retries`` times. Returns the accepted trial or why there is none."""
+    why = "no fraction of the BMI step improves the real model"
+    for k in range(retries + 1):
+        step = solve(w)
+        bad = usable(step, w)
+        if bad:
+            return bad if k == 0 else why
+        cert = certify(xi, d * step.dxi, step.mu) if certify else None
+        found = _backtrack(plant, xi, d * step.dxi, better)
+        if found is not None:
+            return _Trial(*found, step, w, k, cert)
+        w /= 10
+    return why
+
+
+def _next_w(w: float, scale: float, w_max: float) -> float:
+    """Trust-region update: widen after a full step (up to the user's w), shrink by the
+    accepted fraction after a partial one."""
+    return min(2 * w, w_max) if scale == 1.0 else w * scale
+
+
 def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "relaxed",
                max_iter: int = 10, target_rho: float = 1.0, solver: ExpStepSolver | None = None,
                on_iteration: Callback | None = None, history: list[IterationRecord] | None = None,
@@ -132,20 +167,25 @@ def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "re
     status, reason = "not_converged", f"maximum iterations ({max_iter}) reached"
     if spectral_radius(lin.A) < target_rho:
         status, reason = "converged", "initial design already meets the target"
+    w_now = records[-1].w if records and records[-1].w > 0 else w
     while status != "converged" and len(records) < max_iter:
         t0 = time.perf_counter()
-        step = solver.solve(_scaled(lin, d))
         rho0 = spectral_radius(lin.A)
-        if not np.all(np.isfinite(step.dxi)) or step.objective >= -w * (1 - rho0**2) - 1e-12:
-            reason = f"BMI step failed ({step.solver_status}): no improvement of the linearized model"
+        scaled = _scaled(lin, d)
+
+        def usable(step: StepResult, wk: float, r=rho0) -> str | None:
+            if not np.all(np.isfinite(step.dxi)) or step.objective >= -wk * (1 - r**2) - 1e-12:
+                return f"BMI step failed ({step.solver_status}): no improvement of the linearized model"
+            return None
+
+        trial = _trust_step(lambda wk, ln=scaled: solver.solve(ln, w=wk), usable, plant, xi, d,
+                            lambda ln, r=rho0: spectral_radius(ln.A) < r, w_now, certify)
+        if isinstance(trial, str):
+            reason = trial.replace("improves the real model", "decreases the real spectral radius")
             break
-        cert = certify(xi, d * step.dxi, step.mu) if certify else None
-        found = _backtrack(plant, xi, d * step.dxi, lambda ln, r=rho0: spectral_radius(ln.A) < r)
-        if found is None:
-            reason = "no fraction of the BMI step decreases the real spectral radius"
-            break
-        xi, lin, scale = found
-        rec = _accept(records, lin, step, t0, scale, xi, on_iteration, cert)
+        xi, lin = trial.xi, trial.lin
+        rec = _accept(records, trial, t0, on_iteration)
+        w_now = _next_w(trial.w, trial.scale, w)
         if rec.spectral_radius < target_rho:
             status, reason = "converged", f"ρ(A) = {rec.spectral_radius:.4f} < {target_rho}"
     return DesignResult("exp", status, reason, initial, Evaluation.of(lin), xi, records, mode)
@@ -169,25 +209,33 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
     solver = solver or H2StepSolver(lin.n, lin.p, lin.B.shape[1], lin.C.shape[0], w=w)
     records = list(history or [])
     status, reason = "converged", f"{max_iter} iterations done"
+    w_now = records[-1].w if records and records[-1].w > 0 else w
     while len(records) < max_iter:
         if target_h2 is not None and h2_norm(lin.A, lin.B, lin.C) <= target_h2:
             reason = "H2 target met"
             break
         t0 = time.perf_counter()
         h_before = h2_norm(lin.A, lin.B, lin.C)
-        step = solver.solve(_scaled(lin, d))
-        if not np.all(np.isfinite(step.dxi)) or step.rho_hat >= 1:
-            status, reason = "not_converged", f"H2 step failed ({step.solver_status})"
-            break
-        cert = certify(xi, d * step.dxi, step.mu) if certify else None
-        found = _backtrack(plant, xi, d * step.dxi, lambda ln, hb=h_before: h2_norm(ln.A, ln.B, ln.C) < hb)
-        if found is None:
+        scaled = _scaled(lin, d)
+
+        def usable(step: StepResult, _wk: float) -> str | None:
+            if not np.all(np.isfinite(step.dxi)) or step.rho_hat >= 1:
+                return f"H2 step failed ({step.solver_status})"
+            return None
+
+        trial = _trust_step(lambda wk, ln=scaled: solver.solve(ln, w=wk), usable, plant, xi, d,
+                            lambda ln, hb=h_before: h2_norm(ln.A, ln.B, ln.C) < hb, w_now, certify)
+        if isinstance(trial, str):
+            if trial.startswith("H2 step failed"):
+                status, reason = "not_converged", trial
+                break
             reason = "no fraction of the H2 step decreases the real H2 norm; kept the last design"
             if not records:
                 status = "not_converged"
             break
-        xi, lin, scale = found
-        rec = _accept(records, lin, step, t0, scale, xi, on_iteration, cert)
+        xi, lin = trial.xi, trial.lin
+        rec = _accept(records, trial, t0, on_iteration)
+        w_now = _next_w(trial.w, trial.scale, w)
         if h_before - rec.h2_norm < rel_tol * h_before:
             reason = "H2 norm stagnated"
             break

@@ -106,7 +106,7 @@ class ExpStepSolver:
         if mode not in ("paper", "relaxed"):
             raise ValueError(f"mode must be 'paper' or 'relaxed', not {mode!r}")
         self.n, self.p, self.w, self.mode, self.eps = n, p, w, mode, eps
-        self.delta = 1e-5 * w if regularization is None else regularization
+        self.regularization = regularization  # δ; None: 1e-5·w, scaled with the w of each solve
         m = n * (n + 1) // 2
         self._m = m
         dxi, mu, eta = cs.SX.sym("dxi", p), cs.SX.sym("mu"), cs.SX.sym("eta")
@@ -117,9 +117,10 @@ class ExpStepSolver:
         W = cs.SX.eye(n) + P @ P.T
         lyap = (1 - mu) * W - A_hat @ W @ A_hat.T - eps * cs.SX.eye(n) - R @ R.T
         g = cs.vertcat(_lower_entries(lyap, n), eta - cs.dot(dxi, dxi))
-        f = -w * mu + eta + self.delta * cs.trace(W)
+        wp, delta = cs.SX.sym("w"), cs.SX.sym("delta")  # parameters: w changes without a rebuild
+        f = -wp * mu + eta + delta * cs.trace(W)
         x = cs.vertcat(dxi, mu, eta, lP, lR)
-        nlp = {"x": x, "p": cs.vertcat(vecA, cs.vec(dA)), "f": f, "g": g}
+        nlp = {"x": x, "p": cs.vertcat(vecA, cs.vec(dA), wp, delta), "f": f, "g": g}
         self._solver = cs.nlpsol("exp_step", "ipopt", nlp, {**_IPOPT, "ipopt.max_iter": max_iter})
         lbx = -np.inf * np.ones(x.shape[0])
         ubx = np.inf * np.ones(x.shape[0])
@@ -143,12 +144,15 @@ class ExpStepSolver:
         return np.concatenate([dxi0, [mu, dxi0 @ dxi0 + 1e-6],
                                _lower_vec(_chol(W - np.eye(self.n))), _lower_vec(_chol(lyap))])
 
-    def solve(self, lin: Linearization, dxi0: np.ndarray | None = None) -> StepResult:
+    def solve(self, lin: Linearization, dxi0: np.ndarray | None = None, w: float | None = None) -> StepResult:
+        """The step at ``lin`` with weight ``w`` (default: the solver's own)."""
         if (lin.n, lin.p) != (self.n, self.p):
             raise ValueError(f"solver built for (n, p) = {(self.n, self.p)}, got {(lin.n, lin.p)}")
         dxi0 = np.zeros(self.p) if dxi0 is None else dxi0
+        w = self.w if w is None else w
+        delta = 1e-5 * w if self.regularization is None else self.regularization
         t0 = time.perf_counter()
-        params = np.concatenate([lin.A.ravel(order="F"), _stack_F(lin.dA)])
+        params = np.concatenate([lin.A.ravel(order="F"), _stack_F(lin.dA), [w, delta]])
         sol = self._solver(x0=self._warm_start(lin, dxi0), p=params, lbx=self._lbx,
                            ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
         stats = self._solver.stats()
@@ -163,7 +167,7 @@ class ExpStepSolver:
             dxi=dxi, mu=mu, eta=eta, W=np.eye(self.n) + P @ P.T,
             solver_status=stats["return_status"], solver_success=bool(stats["success"]),
             iterations=int(stats["iter_count"]), seconds=time.perf_counter() - t0,
-            rho_hat=rho, objective=-self.w * (1 - rho**2) + float(dxi @ dxi))
+            rho_hat=rho, objective=-w * (1 - rho**2) + float(dxi @ dxi))
 
 
 def _stack_F(dA: np.ndarray) -> np.ndarray:
@@ -220,19 +224,21 @@ class H2StepSolver:
         self._forms[slack] = (solver, lbx, cs.Function("mu", [x, Cm], [mu]))
         return self._forms[slack]
 
-    def solve(self, lin: Linearization, dxi0: np.ndarray | None = None) -> StepResult:
+    def solve(self, lin: Linearization, dxi0: np.ndarray | None = None, w: float | None = None) -> StepResult:
+        """The step at ``lin`` with weight ``w`` (default: the solver's own)."""
         dxi0 = np.zeros(self.p) if dxi0 is None else dxi0
+        w = self.w if w is None else w
         if spectral_radius(lin.A_hat(dxi0)) >= 1:
             raise ValueError("the H2 step starts from an exponentially stable design (ρ(A) < 1)")
         t0 = time.perf_counter()
-        res = self._attempt(False, lin, dxi0)
+        res = self._attempt(False, lin, dxi0, w)
         if not (res.solver_success and res.rho_hat < 1):
-            alt = self._attempt(True, lin, dxi0)
+            alt = self._attempt(True, lin, dxi0, w)
             if alt.rho_hat < 1 and (res.rho_hat >= 1 or alt.objective < res.objective):
                 res = alt
         return dataclasses.replace(res, seconds=time.perf_counter() - t0)
 
-    def _attempt(self, slack: bool, lin: Linearization, dxi0: np.ndarray) -> StepResult:
+    def _attempt(self, slack: bool, lin: Linearization, dxi0: np.ndarray, w: float) -> StepResult:
         solver, lbx, mu_fn = self._form(slack)
         n, p = self.n, self.p
         A0, B0 = lin.A_hat(dxi0), lin.B_hat(dxi0)
@@ -244,7 +250,7 @@ class H2StepSolver:
         x0 = [dxi0, _lower_vec(_chol(P0))] + ([_lower_vec(np.sqrt(q) * np.eye(n))] if slack else [])
         params = np.concatenate([lin.A.ravel(order="F"), _stack_F(lin.dA),
                                  lin.B.ravel(order="F") / sigma, _stack_F(lin.dB) / sigma,
-                                 lin.C.ravel(order="F"), [self.w * sigma**2]])
+                                 lin.C.ravel(order="F"), [w * sigma**2]])
         sol = solver(x0=np.concatenate(x0), p=params, lbx=lbx, lbg=0, ubg=0)
         stats = solver.stats()
         x = np.array(sol["x"]).ravel()
@@ -257,4 +263,4 @@ class H2StepSolver:
             dxi=dxi, mu=mu, eta=float(dxi @ dxi), W=L @ L.T,
             solver_status=stats["return_status"] + (" (slack form)" if slack else ""),
             solver_success=bool(stats["success"]), iterations=int(stats["iter_count"]), seconds=0.0,
-            rho_hat=spectral_radius(lin.A_hat(dxi)), objective=self.w * mu + float(dxi @ dxi))
+            rho_hat=spectral_radius(lin.A_hat(dxi)), objective=w * mu + float(dxi @ dxi))

@@ -58,12 +58,12 @@ def _certifier(kind: str, plant):
 
 def _row_printer(table_title: str):
     console.print(f"[bold]{table_title}[/]")
-    console.print(f"{'iter':>4} {'ρ(A)':>9} {'H2':>10} {'‖Δξ‖':>8} {'scale':>6} {'µ':>10} "
+    console.print(f"{'iter':>4} {'ρ(A)':>9} {'H2':>10} {'‖Δξ‖':>8} {'scale':>6} {'w':>7} {'µ':>10} "
                   f"{'η':>9} {'status':<28} {'s':>6}")
 
     def show(r: IterationRecord, _xi) -> None:
         console.print(f"{r.iteration:>4} {r.spectral_radius:9.5f} {r.h2_norm:10.4g} "
-                      f"{r.step_norm:8.4f} {r.step_scale:6.3f} {r.mu:10.4g} {r.eta:9.3g} "
+                      f"{r.step_norm:8.4f} {r.step_scale:6.3f} {r.w:7.3g} {r.mu:10.4g} {r.eta:9.3g} "
                       f"{r.solver_status:<28} {r.seconds:6.2f}", highlight=False)
     return show
 

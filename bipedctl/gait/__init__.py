@@ -17,7 +17,7 @@ def load_gait(path: str | Path) -> GaitSpec:
     return load_spec(GaitSpec, path)
 
 
-ORBIT_FORMAT = b"orbit-v2"  # bump when the gait transcription changes what an orbit is
+ORBIT_FORMAT = b"orbit-v3"  # bump when the gait transcription changes what an orbit is
 
 
 def orbit_key(robot_path: Path, gait_path: Path) -> str:

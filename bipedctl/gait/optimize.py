@@ -202,6 +202,7 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
     # step length and duration targets as parameters: the refined orbit's RK4 error shifts
     # both slightly, and a warm re-solve with corrected targets removes that offset
     targets = cs.MX.sym("targets", 2)
+    target_rows = sum(size for _, size in blocks) + np.arange(2)
     add(pL[1] - targets[0], 0, 0)
     add(T - targets[1], 0, 0)
     if model.n_translation == 3 and spec.step_width is not None:
@@ -304,15 +305,17 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
         if ok:
             sol, ok = run(1.0, "cmt", np.array(sol["x"]).ravel(), goal)
     targets_now = goal.copy()
-    for correction in range(3 if spec.substeps > 1 else 1):
-        wg = np.array(sol["x"]).ravel()
+    predictor = None
+    for correction in range(4 if spec.substeps > 1 else 1):
+        wg = np.array(sol["x"]).ravel() if predictor is None else predictor(targets_now)
         Xs = wg[: X.numel()].reshape((2 * n, N + 1), order="F")
         Ts = float(wg[X.numel() + A.numel()])
         al_s = wg[X.numel() + A.numel() + 1: X.numel() + A.numel() + 1 + alpha.numel()].reshape(
             (m, d + 1), order="F")
         theta_range = (float(c @ Xs[:n, 0]), float(c @ Xs[:n, N]))
-        gval = np.array(sol["g"]).ravel()
-        viol = float(np.max(np.maximum(lbg_ - gval, 0) + np.maximum(gval - ubg_, 0)))
+        if predictor is None:
+            gval = np.array(sol["g"]).ravel()
+            viol = float(np.max(np.maximum(lbg_ - gval, 0) + np.maximum(gval - ubg_, 0)))
         resid = 0.0
         if spec.substeps == 1 or not ok:
             break
@@ -324,14 +327,55 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
             log(f"orbit refined to {Xs.shape[1] - 1} RK4 steps: fixed-point residual {resid:.1e}, "
                 f"step {got[0]:.5f} m in {got[1]:.5f} s ({time.perf_counter() - t0:.1f} s)")
         offset = goal - got
-        if np.all(np.abs(offset) <= spec.timing_tol * goal) or correction == 2:
+        if np.all(np.abs(offset) <= spec.timing_tol * goal) or correction == 3:
             break
-        # the coarse grid's error is nearly constant: aim the NLP past the goal by it
+        # the coarse grid's RK4 error shifts length and duration a little: aim the NLP past
+        # the goal by that offset, moving its optimum by first-order sensitivity (no re-solve)
+        if predictor is None:
+            predictor = OptimumPredictor(solver, sol, np.concatenate([[p_final], targets_now]),
+                                         lbg_, ubg_, target_rows)
         targets_now = targets_now + offset
-        sol, ok = run(p_final, f"{spec.objective}, corrected targets", wg, targets_now)
     return GaitSolution(Xs, Ts, al_s, c, theta_range, stages_log[-1]["status"],
                         sum(s["iterations"] for s in stages_log), time.perf_counter() - t_start,
                         max(viol, resid), spec.objective, stages_log)
+
+
+class OptimumPredictor:
+    """First-order change of an Ipopt optimum with the right-hand sides of some equality
+    constraints (NLP parametric sensitivity): the KKT system at the optimum with the active
+    set frozen, [[∇²L, J_aᵀ], [J_a, −εI]] [Δw; Δλ] = [0; Δb], bound-active variables held.
+
+    Active rows: equalities and inequalities within ``slack_tol`` of a bound (an interior
+    point leaves every multiplier slightly positive, so multipliers would mark too many).
+    Held variables: bound multipliers above ``bound_tol`` (the power slacks at zero have
+    multipliers ~2e-4 and a flat Hessian; held, they leave the KKT matrix regular)."""
+
+    def __init__(self, solver: cs.Function, sol: dict, p: np.ndarray, lbg, ubg, rows: np.ndarray,
+                 slack_tol: float = 1e-6, bound_tol: float = 1e-5) -> None:
+        from scipy.sparse import bmat, identity, triu
+        from scipy.sparse.linalg import splu
+
+        w, g = np.array(sol["x"]).ravel(), np.array(sol["g"]).ravel()
+        lam_g, lam_x = np.array(sol["lam_g"]).ravel(), np.array(sol["lam_x"]).ravel()
+        H = triu(csc_matrix(solver.get_function("nlp_hess_l")(w, p, 1.0, lam_g).sparse()))
+        H = H + triu(H, 1).T
+        Jg = csc_matrix(solver.get_function("nlp_jac_g")(w, p)[1].sparse())
+        active = np.flatnonzero((lbg == ubg) | (np.minimum(np.abs(g - lbg), np.abs(ubg - g)) < slack_tol))
+        self.free = np.abs(lam_x) <= bound_tol
+        free = np.flatnonzero(self.free)
+        Ja = Jg[active][:, free]
+        K = bmat([[H[free][:, free], Ja.T], [Ja, -1e-12 * identity(len(active))]], format="csc")
+        self.lu = splu(K)
+        self.w, self.p_targets = w, p[1:]
+        self.rows_in_active = np.searchsorted(active, rows)
+        self.nf = len(free)
+
+    def __call__(self, targets: np.ndarray) -> np.ndarray:
+        rhs = np.zeros(self.lu.shape[0])
+        rhs[self.nf + self.rows_in_active] = targets - self.p_targets
+        dw = np.zeros_like(self.w)
+        dw[self.free] = self.lu.solve(rhs)[: self.nf]
+        return self.w + dw
 
 
 def refine_orbit(model: RobotModel, law: FeedforwardLaw, S: np.ndarray, X: np.ndarray, T: float,
