@@ -28,11 +28,12 @@ def test_simulator_stride_jacobian_matches_poincare(study, orbit, designed):
     the 240-step grid and 6.5e-6 on the same orbit refined to 480 steps, tested here."""
     import dataclasses
 
-    from bipedctl.gait.optimize import refine_orbit
+    from bipedctl.gait.optimize import StepSolution, refine_orbit
 
     _, res = designed
-    nodes, T, _ = refine_orbit(study.model, orbit.phase("R").law, orbit.mirror, orbit.nodes, orbit.T, 2)
-    fine = dataclasses.replace(orbit, nodes=nodes, T=T)
+    right = StepSolution("R", orbit.nodes, orbit.T, orbit.alpha, orbit.c, orbit.theta_range)
+    (step,), _, _ = refine_orbit(study.model, [right], 2, mirror=orbit.mirror)
+    fine = dataclasses.replace(orbit, nodes=step.nodes, T=step.T)
     plant = PoincarePlant(study.model, fine, study.layout)
     sim = RigidSimulator(study.model, fine, study.layout, res.xi, rtol=1e-12)
     xs, U = fine.x_star, plant.chart

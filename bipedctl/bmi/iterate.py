@@ -125,19 +125,19 @@ def _backtrack(plant: Plant, xi: np.ndarray, dxi: np.ndarray,
 def _trust_step(solve: Callable[[float], StepResult], usable: Callable[[StepResult, float], str | None],
                 plant: Plant, xi: np.ndarray, d: np.ndarray, better: Callable[[Linearization], bool],
                 w: float, certify: Certifier | None, retries: int = 4) -> _Trial | str:
-    """Solve the step with weight ``w``; when no fraction of it is ``better`` for the real
-    model, re-solve with w/10 (a smaller w is a shorter step: a trust region), up to
-    ``retries`` times. Returns the accepted trial or why there is none."""
+    """Solve the step with weight ``w``; when the step is unusable or no fraction of it is
+    ``better`` for the real model, re-solve with w/10 (a smaller w is a shorter step: a
+    trust region), up to ``retries`` times. Returns the accepted trial or why there is none."""
     why = "no fraction of the BMI step improves the real model"
     for k in range(retries + 1):
         step = solve(w)
         bad = usable(step, w)
-        if bad:
-            return bad if k == 0 else why
-        cert = certify(xi, d * step.dxi, step.mu) if certify else None
-        found = _backtrack(plant, xi, d * step.dxi, better)
-        if found is not None:
-            return _Trial(*found, step, w, k, cert)
+        if bad is None:
+            cert = certify(xi, d * step.dxi, step.mu) if certify else None
+            found = _backtrack(plant, xi, d * step.dxi, better)
+            if found is not None:
+                return _Trial(*found, step, w, k, cert)
+        why = bad or why
         w /= 10
     return why
 

@@ -26,7 +26,9 @@ class GaitSpec(BaseModel):
     effort_weight: float = Field(0.02, ge=0)  # ∫‖u‖² regularization of the CMT objective
     rate_weight: float = Field(0.05, ge=0)  # penalty on |du*/dθ| (torque rate)
     phasing: dict[str, float] | None = None  # θ = Σ c_j q_j in right stance (default: leg angle)
-    symmetric: bool = True
+    symmetric: bool = True  # left step = mirrored right step; false: both steps free (twice the NLP)
+    liftoff_velocity: float = Field(0.02, ge=0)  # trailing foot's upward speed after impact [m/s]
+    landing_velocity: float = Field(0.02, ge=0)  # swing foot's downward speed at impact [m/s]
     max_iter: PositiveInt = 3000
     expand: bool = False  # expand the whole NLP to SX (faster iterations, slow and big to build)
     fixed_point_tol: PositiveFloat = 1e-7
@@ -38,8 +40,6 @@ class GaitSpec(BaseModel):
             raise ValueError("give step_length or step_duration")
         if self.step_length is not None and self.step_duration is not None:
             raise ValueError("give step_length or step_duration, not both")
-        if not self.symmetric:
-            raise ValueError("only symmetric gaits (left step = mirrored right step) are supported yet")
         return self
 
     @property

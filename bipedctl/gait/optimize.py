@@ -13,6 +13,7 @@ the mesh, which is what otherwise lets a |power| objective cheat.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 import time
@@ -28,9 +29,10 @@ from scipy.sparse.linalg import spsolve
 from bipedctl.config.errors import ConfigError
 from bipedctl.config.gait import GaitSpec
 from bipedctl.gait.flow import FeedforwardLaw, bezier, phase_map
-from bipedctl.gait.orbit import Orbit
+from bipedctl.gait.orbit import LeftStep, Orbit
+from bipedctl.model.kinematics import AXIS_INDEX
 from bipedctl.model.mirror import mirror_matrix
-from bipedctl.model.robot import RobotModel
+from bipedctl.model.robot import OTHER, RobotModel
 
 
 def default_phasing(model: RobotModel) -> np.ndarray:
@@ -62,12 +64,24 @@ def phasing_vector(model: RobotModel, spec: GaitSpec) -> np.ndarray:
 
 
 @dataclass
-class GaitSolution:
-    nodes: np.ndarray  # (2n, N+1) right-stance states on the production RK4 grid
+class StepSolution:
+    """One stance phase of a solved gait on the production RK4 grid."""
+
+    stance: str
+    nodes: np.ndarray  # (2n, N+1)
     T: float
-    alpha: np.ndarray
-    c: np.ndarray
+    alpha: np.ndarray  # u*(θ) Bézier coefficients
+    c: np.ndarray  # θ = c·q in this stance
     theta_range: tuple[float, float]
+
+    @property
+    def law(self) -> FeedforwardLaw:
+        return FeedforwardLaw(self.alpha, self.c, self.theta_range)
+
+
+@dataclass
+class GaitSolution:
+    steps: list[StepSolution]  # [right] (symmetric gait: left = its mirror) or [right, left]
     solver_status: str
     solver_iterations: int
     seconds: float
@@ -101,12 +115,12 @@ def _initial_guess(model: RobotModel, spec: GaitSpec, N: int, T: float):
     return np.vstack([q, qd])
 
 
-def _dynamic_guess(model: RobotModel, X: np.ndarray, T: float, c: np.ndarray, d: int):
+def _dynamic_guess(model: RobotModel, stance: str, X: np.ndarray, T: float, c: np.ndarray, d: int):
     """Stage accelerations by differencing the guessed velocities, and the Bézier u*(θ) that
     best matches the inverse-dynamics torques of the actuated joints (least squares)."""
     n, N = model.n, X.shape[1] - 1
     acc = np.gradient(X[n:], T / N, axis=1)
-    tau = np.array([np.array(model["inverse_dynamics_R"](X[:n, k], X[n:, k], acc[:, k])).ravel()
+    tau = np.array([np.array(model[f"inverse_dynamics_{stance}"](X[:n, k], X[n:, k], acc[:, k])).ravel()
                     for k in range(N + 1)])[:, model.index(model.actuators)]
     th = c @ X[:n]
     s = (th - th[0]) / (th[-1] - th[0])
@@ -116,20 +130,76 @@ def _dynamic_guess(model: RobotModel, X: np.ndarray, T: float, c: np.ndarray, d:
     return A, alpha
 
 
-def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] | None = None,
-               print_level: int = 0) -> GaitSolution:
-    """Design the orbit; raises nothing on failure, the status says what happened."""
-    t_start = time.perf_counter()
+class _Transcription:
+    """Decision variables (with bounds and initial guesses) and constraints of the gait NLP."""
+
+    def __init__(self) -> None:
+        self.vars: list[tuple[cs.MX, np.ndarray, np.ndarray, np.ndarray]] = []
+        self.g, self.lbg, self.ubg, self.blocks = [], [], [], []
+
+    def var(self, name: str, shape: tuple[int, int], guess, lo=-np.inf, hi=np.inf) -> cs.MX:
+        sym = cs.MX.sym(name, *shape)
+        size = shape[0] * shape[1]
+
+        def flat(v):
+            a = np.asarray(v, dtype=float)
+            return np.broadcast_to(a.reshape(shape, order="F") if a.size == size else a, shape).ravel("F")
+        self.vars.append((sym, flat(lo), flat(hi), flat(guess)))
+        return sym
+
+    def offset(self, sym: cs.MX) -> int:
+        off = 0
+        for s, *_ in self.vars:
+            if s is sym:
+                return off
+            off += s.numel()
+        raise KeyError(sym.name())
+
+    def value(self, w: np.ndarray, sym: cs.MX) -> np.ndarray:
+        off = self.offset(sym)
+        return w[off: off + sym.numel()].reshape(sym.shape, order="F")
+
+    @property
+    def rows(self) -> int:
+        return sum(size for _, size in self.blocks)
+
+    def add(self, expr, lo, hi) -> None:
+        expr = cs.vec(expr)
+        self.blocks.append((sys._getframe(1).f_lineno, expr.shape[0]))
+        self.g.append(expr)
+        self.lbg.append(np.broadcast_to(lo, expr.shape[0]).astype(float))
+        self.ubg.append(np.broadcast_to(hi, expr.shape[0]).astype(float))
+
+    def arrays(self):
+        cat = np.concatenate
+        return (cs.veccat(*[v[0] for v in self.vars]), cat([v[1] for v in self.vars]),
+                cat([v[2] for v in self.vars]), cat([v[3] for v in self.vars]),
+                cs.vertcat(*self.g), cat(self.lbg), cat(self.ubg))
+
+
+@dataclass
+class _StepVars:
+    stance: str
+    c: np.ndarray
+    X: cs.MX
+    T: cs.MX
+    alpha: cs.MX
+    effort: cs.MX  # Σ‖u‖² / (m g l)² over the nodes
+    work: cs.MX  # ∫ Σ|u_j q̇_j| dt (exact through the power slacks)
+    rate: cs.MX  # torque rate in θ
+
+
+def _step(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str, c: np.ndarray,
+          Xg: np.ndarray, T0: float) -> _StepVars:
+    """One stance phase: multiple shooting with one RK4 step per interval and implicit stage
+    accelerations (ID(q, q̇, q̈) = B u*(θ)), feet, forces, θ monotonic, joint and torque limits."""
     n, m = model.n, len(model.actuators)
     N, d = spec.intervals, spec.bezier_degree
-    S = mirror_matrix(model.spec)
-    c = phasing_vector(model, spec)
     B = cs.DM(model.input_matrix)
     weight = model.total_mass * model.spec.gravity
-    leg = 0.9275
-    idR, grf, feet = model["inverse_dynamics_R"], model["grf_R"], model["feet_R"]
+    idf, grf, feet = model[f"inverse_dynamics_{stance}"], model[f"grf_{stance}"], model[f"feet_{stance}"]
+    swing = 1 if stance == "R" else 0
 
-    # -- one shooting interval as a function, mapped over the mesh -------------------
     xk, acc = cs.SX.sym("x", 2 * n), cs.SX.sym("a", n, 4)
     h, al, th = cs.SX.sym("h"), cs.SX.sym("alpha", m, d + 1), cs.SX.sym("th", 2)
 
@@ -140,151 +210,183 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
     stages = [(q, v)]
     for j, frac in ((0, 0.5), (1, 0.5), (2, 1.0)):
         stages.append((q + frac * h * stages[j][1], v + frac * h * acc[:, j]))
-    res = cs.vertcat(*[idR(qs, vs, acc[:, j]) - B @ u_of(qs) for j, (qs, vs) in enumerate(stages)])
+    res = cs.vertcat(*[idf(qs, vs, acc[:, j]) - B @ u_of(qs) for j, (qs, vs) in enumerate(stages)])
     kq = sum(w * s[1] for w, s in zip((1, 2, 2, 1), stages, strict=True))
     kv = acc @ cs.DM([1, 2, 2, 1])
     x_next = xk + h / 6 * cs.vertcat(kq, kv)
-    u0 = u_of(q)
-    F = grf(q, v, acc[:, 0])
-    _, p_sw, _, v_sw = feet(q, v)
-    interval = cs.Function("interval", [xk, cs.vec(acc), h, cs.vec(al), th],
-                           [x_next, res, u0, F, p_sw, v_sw])
+    feet_k = feet(q, v)
+    interval = cs.Function(f"interval_{stance}", [xk, cs.vec(acc), h, cs.vec(al), th],
+                           [x_next, res, u_of(q), grf(q, v, acc[:, 0]), feet_k[swing], feet_k[2 + swing]])
     mapped = interval.map(N, "serial")  # expanded to SX with the NLP
 
-    X = cs.MX.sym("X", 2 * n, N + 1)
-    A = cs.MX.sym("A", 4 * n, N)
-    T = cs.MX.sym("T")
-    alpha = cs.MX.sym("alpha", m, d + 1)
-    thv = cs.MX.sym("theta_range", 2)  # θ⁺, θ⁻ as variables: two dense columns, not 2·2n
-    # Per-interval copies of the shared quantities (T, α, θ±), chained by equalities: a
-    # variable that enters every interval makes the Lagrangian's Hessian expensive to
-    # colour and (expanded) to build; the copies keep it block-banded.
-    Tk = cs.MX.sym("T_k", 1, N)
-    Alk = cs.MX.sym("alpha_k", m * (d + 1), N)
-    Thk = cs.MX.sym("theta_k", 2, N)
-    Xn, R, U, Fn, Psw, Vsw = mapped(X[:, :N], A, Tk / N, Alk, Thk)
-    g, lbg, ubg, blocks = [], [], [], []
-
-    def add(expr, lo, hi):
-        expr = cs.vec(expr)
-        blocks.append((sys._getframe(1).f_lineno, expr.shape[0]))
-        g.append(expr)
-        lbg.append(np.broadcast_to(lo, expr.shape[0]).astype(float))
-        ubg.append(np.broadcast_to(hi, expr.shape[0]).astype(float))
-
-    add(Xn - X[:, 1:], 0, 0)  # shooting continuity
-    add(thv - cs.vertcat(cs.dot(cs.DM(c), X[:n, 0]), cs.dot(cs.DM(c), X[:n, N])), 0, 0)
-    chain = cs.vertcat(Tk, Alk, Thk)
-    first = cs.vertcat(T, cs.vec(alpha), thv)
-    add(chain[:, 0] - first, 0, 0)
-    add(chain[:, 1:] - chain[:, :-1], 0, 0)
-    add(R, 0, 0)  # dynamics at every RK4 stage
-    qN, vN = X[:n, N], X[n:, N]
-    # the R→L impact, implicit in extended coordinates: M_e(q̇_e⁺ − q̇_e⁻) = J_Lᵀ Λ, J_L q̇_e⁺ = 0
-    nt, ne = model.n_translation, model.n_ext
-    qde_p, lam = cs.MX.sym("qde_plus", ne), cs.MX.sym("impulse", nt)
-    qe_m, qde_m = model["base_R"](qN, vN)
-    rows = [{"x": 0, "y": 1, "z": 2}[a] for a in model.spec.base.translation]
-    JR, JL = model["foot_jacobians_ext"](qe_m)
-    JL = JL[rows, :]
-    add(model["mass_matrix_ext"](qe_m) @ (qde_p - qde_m) - JL.T @ lam, 0, 0)
-    add(JL @ qde_p, 0, 0)
-    qd_plus = qde_p[nt:]
-    impulse = cs.MX.zeros(3)
-    for i, r in enumerate(rows):
-        impulse[r] = lam[i]
-    v_lift = JR @ qde_p
-    add(X[:n, 0] - cs.DM(S) @ qN, 0, 0)  # periodic through the impact and the mirror
-    add(X[n:, 0] - cs.DM(S) @ qd_plus, 0, 0)
-    _, pL, _, vL = feet(qN, vN)
-    add(pL[2], 0, 0)  # guard: left foot on the ground ...
-    add(vL[2], -np.inf, -0.02)  # ... and descending
-    # step length and duration targets as parameters: the refined orbit's RK4 error shifts
-    # both slightly, and a warm re-solve with corrected targets removes that offset
-    targets = cs.MX.sym("targets", 2)
-    target_rows = sum(size for _, size in blocks) + np.arange(2)
-    add(pL[1] - targets[0], 0, 0)
-    add(T - targets[1], 0, 0)
-    if model.n_translation == 3 and spec.step_width is not None:
-        add(pL[0] + spec.step_width, 0, 0)
-    add(v_lift[2], 0.02, np.inf)  # the trailing foot leaves the ground
-    add(impulse[2], 0, np.inf)
-    add(spec.friction**2 * impulse[2] ** 2 - impulse[0] ** 2 - impulse[1] ** 2, 0, np.inf)
-    add(Psw[2, 1:], 0.002, np.inf)  # swing foot above the ground ...
-    add(Psw[2, N // 2], spec.clearance, np.inf)  # ... with the clearance at mid-step
-    add(Fn[2, :], spec.min_normal_force * weight, np.inf)
-    add(spec.friction**2 * Fn[2, :] ** 2 - Fn[0, :] ** 2 - Fn[1, :] ** 2, 0, np.inf)
-    add(cs.DM(c).T @ X[n:, :], 0.05, np.inf)  # θ strictly increasing
-    if model.n_translation == 3:
-        add(X[0, 0] + X[0, N], 0, 0)  # yaw: mirror-symmetric about the walking direction
-
-    mgl = weight * leg
-    effort = cs.sumsqr(U) / (mgl**2 * N)  # (1/T) ∫‖u‖² dt / (m g l)²
-    Pp, Pm = cs.MX.sym("Pp", m, N), cs.MX.sym("Pm", m, N)
-    qd_act = X[n:, :N][model.index(model.actuators), :]
-    add(U * qd_act - (Pp - Pm), 0, 0)
-    cmt = cs.sum2(Tk / N * cs.sum1(Pp + Pm)) / (weight * spec.length)
-
-    w = cs.veccat(X, A, T, alpha, Pp, Pm, qde_p, lam, thv, Tk, Alk, Thk)
-    nx = w.shape[0]
-    lbw, ubw = -np.inf * np.ones(nx), np.inf * np.ones(nx)
-    # bounds: joint limits on nodes, T, torques through the Bézier convex hull, slacks ≥ 0
     lim = {j.name: j.limits for j in model.spec.joints if j.limits}
     Xlo, Xhi = -np.inf * np.ones((2 * n, N + 1)), np.inf * np.ones((2 * n, N + 1))
     for i, name in enumerate(model.coordinates):
         if name in lim:
             Xlo[i], Xhi[i] = lim[name]
-    off = 0
-    lbw[: X.numel()], ubw[: X.numel()] = Xlo.ravel("F"), Xhi.ravel("F")
-    off = X.numel() + A.numel()
-    lbw[off], ubw[off] = 0.2, 2.0
-    off += 1
-    lbw[off: off + alpha.numel()] = -spec.torque_limit
-    ubw[off: off + alpha.numel()] = spec.torque_limit
-    off += alpha.numel()
-    lbw[off: off + 2 * m * N] = 0.0
-
-    T0 = spec.step_duration or spec.length / spec.speed
-    Xg = _initial_guess(model, spec, N, T0)
-    Ag, al_g = _dynamic_guess(model, Xg, T0, c, d)
-    # consistent guesses for the power slacks and the impact (velocities, impulse)
-    th_g = c @ Xg[:n]
-    sg = (th_g - th_g[0]) / (th_g[-1] - th_g[0])
+    Ag, al_g = _dynamic_guess(model, stance, Xg, T0, c, d)
+    th_g = [c @ Xg[:n, 0], c @ Xg[:n, N]]
+    sg = (c @ Xg[:n] - th_g[0]) / (th_g[1] - th_g[0])
     ug = np.array([np.array(bezier(cs.DM(al_g), sk)).ravel() for sk in sg[:N]]).T
     pw = ug * Xg[n:, :N][model.index(model.actuators)]
-    qd_plus_g, imp_g, _ = model["impact_RL"](Xg[:n, N], Xg[n:, N])
-    _, qde_plus_g = model["base_L"](Xg[:n, N], qd_plus_g)
-    wg = np.concatenate([Xg.ravel("F"), Ag.ravel("F"), [T0], al_g.ravel("F"),
-                         np.maximum(pw, 0).ravel("F"), np.maximum(-pw, 0).ravel("F"),
-                         np.array(qde_plus_g).ravel(), np.array(imp_g).ravel()[rows],
-                         [c @ Xg[:n, 0], c @ Xg[:n, N]],
-                         np.full(N, T0), np.tile(al_g.ravel("F"), N),
-                         np.tile([c @ Xg[:n, 0], c @ Xg[:n, N]], N)])
+
+    s = stance
+    X = tr.var(f"X_{s}", (2 * n, N + 1), Xg, Xlo, Xhi)
+    A = tr.var(f"A_{s}", (4 * n, N), Ag)
+    T = tr.var(f"T_{s}", (1, 1), T0, 0.2, 2.0)
+    alpha = tr.var(f"alpha_{s}", (m, d + 1), al_g, -spec.torque_limit, spec.torque_limit)
+    Pp = tr.var(f"Pp_{s}", (m, N), np.maximum(pw, 0), 0.0)
+    Pm = tr.var(f"Pm_{s}", (m, N), np.maximum(-pw, 0), 0.0)
+    thv = tr.var(f"theta_range_{s}", (2, 1), th_g)  # θ⁺, θ⁻: two dense columns, not 2·2n
+    # Per-interval copies of the shared quantities (T, α, θ±), chained by equalities: a
+    # variable that enters every interval makes the Lagrangian's Hessian expensive to
+    # colour and (expanded) to build; the copies keep it block-banded.
+    Tk = tr.var(f"T_k_{s}", (1, N), T0)
+    Alk = tr.var(f"alpha_k_{s}", (m * (d + 1), N), np.tile(al_g.ravel("F")[:, None], (1, N)))
+    Thk = tr.var(f"theta_k_{s}", (2, N), np.tile(np.array(th_g)[:, None], (1, N)))
+    Xn, R, U, Fn, Psw, _ = mapped(X[:, :N], A, Tk / N, Alk, Thk)
+
+    tr.add(Xn - X[:, 1:], 0, 0)  # shooting continuity
+    tr.add(thv - cs.vertcat(cs.dot(cs.DM(c), X[:n, 0]), cs.dot(cs.DM(c), X[:n, N])), 0, 0)
+    chain = cs.vertcat(Tk, Alk, Thk)
+    tr.add(chain[:, 0] - cs.vertcat(T, cs.vec(alpha), thv), 0, 0)
+    tr.add(chain[:, 1:] - chain[:, :-1], 0, 0)
+    tr.add(R, 0, 0)  # dynamics at every RK4 stage
+    tr.add(Psw[2, 1:], 0.002, np.inf)  # swing foot above the ground ...
+    tr.add(Psw[2, N // 2], spec.clearance, np.inf)  # ... with the clearance at mid-step
+    tr.add(Fn[2, :], spec.min_normal_force * weight, np.inf)
+    tr.add(spec.friction**2 * Fn[2, :] ** 2 - Fn[0, :] ** 2 - Fn[1, :] ** 2, 0, np.inf)
+    tr.add(cs.DM(c).T @ X[n:, :], 0.05, np.inf)  # θ strictly increasing
+    qd_act = X[n:, :N][model.index(model.actuators), :]
+    tr.add(U * qd_act - (Pp - Pm), 0, 0)
+    mgl = weight * 0.9275
+    return _StepVars(stance, c, X, T, alpha, cs.sumsqr(U) / (mgl**2 * N),
+                     cs.sum2(Tk / N * cs.sum1(Pp + Pm)),
+                     cs.sumsqr(alpha[:, 1:] - alpha[:, :-1]) * d**2 / (mgl**2 * (d + 1)))
+
+
+def _impact(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str, x_minus, guess):
+    """The impact ending ``stance``, implicit in extended coordinates: M_e(q̇_e⁺ − q̇_e⁻) = J_newᵀ Λ,
+    J_new q̇_e⁺ = 0; the trailing foot must lift off, the impulse push. Returns q̇⁺."""
+    n, nt, ne = model.n, model.n_translation, model.n_ext
+    rows = [AXIS_INDEX[a] for a in model.spec.base.translation]
+    qN, vN = x_minus[:n], x_minus[n:]
+    qd_plus_g, imp_g, _ = model[f"impact_{stance}{OTHER[stance]}"](guess[:n], guess[n:])
+    _, qde_plus_g = model[f"base_{OTHER[stance]}"](guess[:n], qd_plus_g)
+    qde_p = tr.var(f"qde_plus_{stance}", (ne, 1), np.array(qde_plus_g).ravel())
+    lam = tr.var(f"impulse_{stance}", (nt, 1), np.array(imp_g).ravel()[rows])
+    qe_m, qde_m = model[f"base_{stance}"](qN, vN)
+    JR, JL = model["foot_jacobians_ext"](qe_m)
+    J_new, J_old = (JL, JR) if stance == "R" else (JR, JL)
+    J_new = J_new[rows, :]
+    tr.add(model["mass_matrix_ext"](qe_m) @ (qde_p - qde_m) - J_new.T @ lam, 0, 0)
+    tr.add(J_new @ qde_p, 0, 0)
+    impulse = cs.MX.zeros(3)
+    for i, r in enumerate(rows):
+        impulse[r] = lam[i]
+    tr.add((J_old @ qde_p)[2], spec.liftoff_velocity, np.inf)  # the trailing foot leaves the ground
+    tr.add(impulse[2], 0, np.inf)
+    tr.add(spec.friction**2 * impulse[2] ** 2 - impulse[0] ** 2 - impulse[1] ** 2, 0, np.inf)
+    return qde_p[nt:]
+
+
+def _landing(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str, x_minus, targets) -> None:
+    """Guard S at the end of ``stance`` (swing foot on the ground, descending), the step's
+    length and duration targets, and its width (3D)."""
+    n = model.n
+    pR, pL, vR, vL = model[f"feet_{stance}"](x_minus[:n], x_minus[n:])
+    p, v, side = (pL, vL, -1.0) if stance == "R" else (pR, vR, 1.0)
+    tr.add(p[2], 0, 0)
+    tr.add(v[2], -np.inf, -spec.landing_velocity)
+    tr.add(p[1] - targets[0], 0, 0)
+    if model.n_translation == 3 and spec.step_width is not None:
+        tr.add(p[0] - side * spec.step_width, 0, 0)
+
+
+def _yaw_index(model: RobotModel) -> int | None:
+    """Index in q of a heading rotation (about the vertical, first base rotation), if any."""
+    rot = model.spec.base.rotation
+    if rot and np.allclose(rot[0].axis, (0, 0, 1)):
+        return model.coordinates.index(rot[0].name)
+    return None
+
+
+def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] | None = None,
+               print_level: int = 0) -> GaitSolution:
+    """Design the orbit; raises nothing on failure, the status says what happened.
+
+    Symmetric gait: the right step, periodic through the R→L impact and the mirror S.
+    Free gait: a right and a left step, periodic through both impacts; the heading jump
+    across the stride is a target too (0), since the two-step map is invariant under a
+    uniform heading change and the refinement solves for that jump explicitly."""
+    t_start = time.perf_counter()
+    n, N = model.n, spec.intervals
+    S = mirror_matrix(model.spec)
+    S2 = np.kron(np.eye(2), S)
+    c = phasing_vector(model, spec)
+    weight = model.total_mass * model.spec.gravity
+    T0 = spec.step_duration or spec.length / spec.speed
+    Xg = _initial_guess(model, spec, N, T0)
+    stances = ("R",) if spec.symmetric else ("R", "L")
+    yaw = None if spec.symmetric else _yaw_index(model)
+    tr = _Transcription()
+    # parameters: objective blend, then per step (length, duration) and, free 3D gait, the heading jump
+    n_targets = 2 * len(stances) + (yaw is not None)
+    targets = cs.MX.sym("targets", n_targets)
+    steps, target_rows = [], []
+    for s in stances:  # the left step's guess and phasing are the right step's mirror images
+        steps.append(_step(tr, model, spec, s, c if s == "R" else c @ S, Xg if s == "R" else S2 @ Xg, T0))
+    for i, st in enumerate(steps):
+        nxt = steps[(i + 1) % len(steps)]
+        x_minus = st.X[:, N]
+        guess = Xg[:, N] if st.stance == "R" else S2 @ Xg[:, N]
+        qd_plus = _impact(tr, model, spec, st.stance, x_minus, guess)
+        target_rows.append(tr.rows + 2)  # the length row follows the guard's height and descent rows
+        _landing(tr, model, spec, st.stance, x_minus, targets[2 * i:])
+        target_rows.append(tr.rows)
+        tr.add(st.T - targets[2 * i + 1], 0, 0)
+        if spec.symmetric:  # periodic through the impact and the mirror
+            tr.add(nxt.X[:n, 0] - cs.DM(S) @ x_minus[:n], 0, 0)
+            tr.add(nxt.X[n:, 0] - cs.DM(S) @ qd_plus, 0, 0)
+        else:
+            jump = cs.MX.zeros(n)
+            if yaw is not None and nxt.stance == "R":
+                jump[yaw] = targets[-1]
+                target_rows.append(tr.rows + yaw)
+            tr.add(nxt.X[:n, 0] - x_minus[:n] - jump, 0, 0)
+            tr.add(nxt.X[n:, 0] - qd_plus, 0, 0)
+    if spec.symmetric and model.n_translation == 3:
+        tr.add(steps[0].X[0, 0] + steps[0].X[0, N], 0, 0)  # yaw: mirror-symmetric about the walking direction
+
+    length = spec.length * len(steps)
+    cmt = sum(st.work for st in steps) / (weight * length)
+    effort = sum(st.effort for st in steps) / len(steps)
+    rate = sum(st.rate for st in steps) / len(steps)
     # torque rate in θ: a steep u*(θ) is a strong positive state feedback through θ(q)
     # that makes the feedforward flow violently unstable
-    rate = cs.sumsqr(alpha[:, 1:] - alpha[:, :-1]) * d**2 / (mgl**2 * (d + 1))
     p_obj = cs.MX.sym("p_obj")  # 0: effort only; 1: CMT + effort regularization
     f = ((1 - p_obj) * 10 * effort + p_obj * (cmt + spec.effort_weight * effort)
          + spec.rate_weight * rate)
-    nlp = {"x": w, "p": cs.vertcat(p_obj, targets), "f": f, "g": cs.vertcat(*g)}
+    w, lbw, ubw, wg, g, lbg_, ubg_ = tr.arrays()
+    nlp = {"x": w, "p": cs.vertcat(p_obj, targets), "f": f, "g": g}
     opts = {"ipopt.print_level": print_level, "print_time": False, "ipopt.sb": "yes",
             "ipopt.max_iter": spec.max_iter, "ipopt.tol": 1e-7, "ipopt.constr_viol_tol": 1e-10,
             "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_iter": 5,
             "ipopt.acceptable_constr_viol_tol": 1e-10,
             "expand": spec.expand}
     solver = cs.nlpsol("gait", "ipopt", nlp, opts)
-    lbg_, ubg_ = np.concatenate(lbg), np.concatenate(ubg)
     if os.environ.get("BIPEDCTL_DEBUG_GAIT"):
-        gf = cs.Function("g", [w], [cs.vertcat(*g)])
-        gv, i0 = np.array(gf(wg)).ravel(), 0
-        for line, size in blocks:
+        gv, i0 = np.array(cs.Function("g", [w], [g])(wg)).ravel(), 0
+        for line, size in tr.blocks:
             sl = slice(i0, i0 + size)
             v = np.maximum(lbg_[sl] - gv[sl], 0) + np.maximum(gv[sl] - ubg_[sl], 0)
             print(f"initial guess: constraint at line {line}: max violation {v.max():.3g}")
             i0 += size
     stages_log = []
-    goal = np.array([spec.length, T0])  # what the refined orbit must have
-    wg_cold = wg
+    goal = np.array([spec.length, T0] * len(steps) + ([0.0] if yaw is not None else []))
+    # what "met" means per target: relative for length and duration, absolute for the heading
+    tol = np.array([spec.timing_tol * spec.length, spec.timing_tol * T0] * len(steps)
+                   + ([0.1 * spec.fixed_point_tol] if yaw is not None else []))
 
     def run(p: float, name: str, x0: np.ndarray, tgt: np.ndarray):
         t0 = time.perf_counter()
@@ -299,45 +401,56 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
 
     # the CMT optimum straight from the cold guess; effort first only if that fails
     p_final = 0.0 if spec.objective == "effort" else 1.0
-    sol, ok = run(p_final, spec.objective, wg_cold, goal)
+    sol, ok = run(p_final, spec.objective, wg, goal)
     if not ok and p_final == 1.0:
-        sol, ok = run(0.0, "effort", wg_cold, goal)
+        sol, ok = run(0.0, "effort", wg, goal)
         if ok:
             sol, ok = run(1.0, "cmt", np.array(sol["x"]).ravel(), goal)
-    targets_now = goal.copy()
-    predictor = None
-    for correction in range(4 if spec.substeps > 1 else 1):
-        wg = np.array(sol["x"]).ravel() if predictor is None else predictor(targets_now)
-        Xs = wg[: X.numel()].reshape((2 * n, N + 1), order="F")
-        Ts = float(wg[X.numel() + A.numel()])
-        al_s = wg[X.numel() + A.numel() + 1: X.numel() + A.numel() + 1 + alpha.numel()].reshape(
-            (m, d + 1), order="F")
-        theta_range = (float(c @ Xs[:n, 0]), float(c @ Xs[:n, N]))
-        if predictor is None:
-            gval = np.array(sol["g"]).ravel()
-            viol = float(np.max(np.maximum(lbg_ - gval, 0) + np.maximum(gval - ubg_, 0)))
+    gval = np.array(sol["g"]).ravel()
+    viol = float(np.max(np.maximum(lbg_ - gval, 0) + np.maximum(gval - ubg_, 0)))
+    targets_now, predictor, fine = goal.copy(), None, None
+    for correction in range(5 if spec.substeps > 1 else 1):
+        wk = np.array(sol["x"]).ravel() if predictor is None else predictor(targets_now)
+        result = []
+        for st in steps:
+            X = tr.value(wk, st.X)
+            result.append(StepSolution(st.stance, X, float(tr.value(wk, st.T)[0, 0]), tr.value(wk, st.alpha),
+                                       st.c, (float(st.c @ X[:n, 0]), float(st.c @ X[:n, N]))))
         resid = 0.0
         if spec.substeps == 1 or not ok:
             break
         t0 = time.perf_counter()
-        law = FeedforwardLaw(al_s, c, theta_range)
-        Xs, Ts, resid = refine_orbit(model, law, S, Xs, Ts, spec.substeps)
-        got = np.array([float(feet(Xs[:n, -1], Xs[n:, -1])[1][1]), Ts])
+        if fine is not None:  # the last refined orbit is the closer start for Newton
+            result = [dataclasses.replace(r, nodes=f.nodes[:, :: spec.substeps], T=f.T)
+                      for r, f in zip(result, fine, strict=True)]
+        fine, jump, resid = refine_orbit(model, result, spec.substeps, None if yaw is None else yaw,
+                                         S if spec.symmetric else None)
+        got = np.array([x for f in fine for x in (_step_length(model, f), f.T)] + ([jump] if yaw is not None else []))
         if log:
-            log(f"orbit refined to {Xs.shape[1] - 1} RK4 steps: fixed-point residual {resid:.1e}, "
-                f"step {got[0]:.5f} m in {got[1]:.5f} s ({time.perf_counter() - t0:.1f} s)")
+            log(f"orbit refined to {fine[0].nodes.shape[1] - 1} RK4 steps per phase: fixed-point residual "
+                f"{max(resid, abs(jump)):.1e}, steps " + ", ".join(f"{_step_length(model, f):.5f} m in "
+                                                                    f"{f.T:.5f} s" for f in fine)
+                + f" ({time.perf_counter() - t0:.1f} s)")
+        resid = max(resid, abs(jump))
+        result = fine
         offset = goal - got
-        if np.all(np.abs(offset) <= spec.timing_tol * goal) or correction == 3:
+        if np.all(np.abs(offset) <= tol) or correction == 4:
             break
         # the coarse grid's RK4 error shifts length and duration a little: aim the NLP past
         # the goal by that offset, moving its optimum by first-order sensitivity (no re-solve)
         if predictor is None:
             predictor = OptimumPredictor(solver, sol, np.concatenate([[p_final], targets_now]),
-                                         lbg_, ubg_, target_rows)
+                                         lbg_, ubg_, np.array(target_rows))
         targets_now = targets_now + offset
-    return GaitSolution(Xs, Ts, al_s, c, theta_range, stages_log[-1]["status"],
-                        sum(s["iterations"] for s in stages_log), time.perf_counter() - t_start,
-                        max(viol, resid), spec.objective, stages_log)
+    return GaitSolution(result, stages_log[-1]["status"], sum(s["iterations"] for s in stages_log),
+                        time.perf_counter() - t_start, max(viol, resid), spec.objective, stages_log)
+
+
+def _step_length(model: RobotModel, step: StepSolution) -> float:
+    """Forward distance from the stance foot to the landing swing foot at the end of the step."""
+    n, x = model.n, step.nodes[:, -1]
+    feet = model[f"feet_{step.stance}"](x[:n], x[n:])
+    return float(feet[1 if step.stance == "R" else 0][1])
 
 
 class OptimumPredictor:
@@ -348,7 +461,8 @@ class OptimumPredictor:
     Active rows: equalities and inequalities within ``slack_tol`` of a bound (an interior
     point leaves every multiplier slightly positive, so multipliers would mark too many).
     Held variables: bound multipliers above ``bound_tol`` (the power slacks at zero have
-    multipliers ~2e-4 and a flat Hessian; held, they leave the KKT matrix regular)."""
+    multipliers ~2e-4 and a flat Hessian; held, they leave the KKT matrix regular).
+    ``rows[k]`` is the constraint row whose right-hand side is parameter k (after p[0])."""
 
     def __init__(self, solver: cs.Function, sol: dict, p: np.ndarray, lbg, ubg, rows: np.ndarray,
                  slack_tol: float = 1e-6, bound_tol: float = 1e-5) -> None:
@@ -378,44 +492,80 @@ class OptimumPredictor:
         return self.w + dw
 
 
-def refine_orbit(model: RobotModel, law: FeedforwardLaw, S: np.ndarray, X: np.ndarray, T: float,
-                 substeps: int, iters: int = 15) -> tuple[np.ndarray, float, float]:
+def refine_orbit(model: RobotModel, steps: list[StepSolution], substeps: int, yaw: int | None = None,
+                 mirror: np.ndarray | None = None, iters: int = 15) -> tuple[list[StepSolution], float, float]:
     """The same orbit on a grid ``substeps`` times finer: Newton on the multiple-shooting
-    equations (segments = the NLP's intervals, each ``substeps`` RK4 steps, u*(θ) fixed),
-    periodicity through the impact and the guard, unknowns the nodes and T. Returns the
-    fine nodes, T and the residual ‖r‖∞. The fine grid is what makes the discrete map
-    agree with the continuous closed loop (a 60-step RK4 stride is off by ~1e-3)."""
-    n, N = model.n, X.shape[1] - 1
-    seg = phase_map(model, "R", law, substeps)
-    Z = cs.MX.sym("Z", 2 * n * (N + 1) + 1)
-    Xz, Tz = cs.reshape(Z[:-1], 2 * n, N + 1), Z[-1]
-    ends, trajs = seg.map(N)(Xz[:, :N], cs.repmat(Tz / N, 1, N))
-    qN, vN = Xz[:n, N], Xz[n:, N]
-    qd_plus = model["impact_RL"](qN, vN)[0]
-    r = cs.vertcat(cs.vec(ends - Xz[:, 1:]), cs.DM(S) @ qN - Xz[:n, 0], cs.DM(S) @ qd_plus - Xz[n:, 0],
-                   model["feet_R"](qN, vN)[1][2])
-    F = cs.Function("refine", [Z], [r, cs.jacobian(r, Z), trajs])
-    z = np.concatenate([X.ravel("F"), [T]])
-    err = np.inf
+    equations (segments = the given nodes, each ``substeps`` RK4 steps, u*(θ) fixed), the
+    impacts, periodicity (through the ``mirror`` for a symmetric gait) and the guards;
+    unknowns the nodes and each step's T. For a free gait with a heading coordinate ``yaw``
+    the stride map is invariant under a uniform heading change, so the initial heading is
+    held and the heading jump across the stride is an unknown too. Returns the fine steps,
+    that jump (0: a true period-one orbit) and the residual ‖r‖∞. The fine grid is what
+    makes the discrete map agree with the continuous closed loop."""
+    n = model.n
+    zs, res, trajs, sizes = [], [], [], []
+    parts = []
+    for st in steps:
+        N = st.nodes.shape[1] - 1
+        Z = cs.MX.sym(f"Z_{st.stance}", 2 * n * (N + 1) + 1)
+        Xz, Tz = cs.reshape(Z[:-1], 2 * n, N + 1), Z[-1]
+        ends, traj = phase_map(model, st.stance, st.law, substeps).map(N)(Xz[:, :N], cs.repmat(Tz / N, 1, N))
+        res.append(cs.vec(ends - Xz[:, 1:]))
+        zs.append(Z)
+        trajs.append(traj)
+        parts.append((st.stance, Xz))
+        sizes.append(N)
+    free_yaw = yaw is not None and mirror is None
+    jump = cs.MX.sym("jump", 1 if free_yaw else 0)
+    for i, (s, Xz) in enumerate(parts):
+        N = sizes[i]
+        qN, vN = Xz[:n, N], Xz[n:, N]
+        qd_plus = model[f"impact_{s}{OTHER[s]}"](qN, vN)[0]
+        nxt = parts[(i + 1) % len(parts)][1]
+        if mirror is not None:
+            res += [cs.DM(mirror) @ qN - nxt[:n, 0], cs.DM(mirror) @ qd_plus - nxt[n:, 0]]
+        else:
+            shift = cs.MX.zeros(n)
+            if free_yaw and i == len(parts) - 1:
+                shift[yaw] = jump
+            res += [qN + shift - nxt[:n, 0], qd_plus - nxt[n:, 0]]
+        res.append(model[f"feet_{s}"](qN, vN)[1 if s == "R" else 0][2])
+    z0 = np.concatenate([np.concatenate([st.nodes.ravel("F"), [st.T]]) for st in steps] + ([[0.0]] if free_yaw else []))
+    if free_yaw:
+        res.append(parts[0][1][yaw, 0] - float(steps[0].nodes[yaw, 0]))  # hold the heading
+    Zall = cs.vertcat(*zs, jump)
+    r = cs.vertcat(*res)
+    residual = cs.Function("residual", [Zall], [r, *trajs])
+    jac = cs.Function("jacobian", [Zall], [cs.jacobian(r, Zall)])  # 10x the cost of the residual
+    z, err = z0, np.inf
     for _ in range(iters):
-        rv, J, _ = F(z)
-        rv = np.array(rv).ravel()
+        out = residual(z)
+        rv = np.array(out[0]).ravel()
         err = float(np.abs(rv).max())
         if err < 1e-12:
             break
-        z = z - spsolve(csc_matrix(J.sparse() if hasattr(J, "sparse") else J), rv)
-    traj = np.array(F(z)[2])  # (2n, N·substeps)
-    X0 = z[:-1].reshape((2 * n, N + 1), order="F")
-    fine = np.hstack([X0[:, :1], traj])
-    return fine, float(z[-1]), err
+        z = z - spsolve(csc_matrix(jac(z).sparse()), rv)
+    fine, off = [], 0
+    for st, traj in zip(steps, out[1:], strict=True):
+        size = st.nodes.size
+        X0 = z[off: off + size].reshape(st.nodes.shape, order="F")
+        T = float(z[off + size])
+        off += size + 1
+        fine.append(dataclasses.replace(st, nodes=np.hstack([X0[:, :1], np.array(traj)]), T=T))
+    return fine, float(z[-1]) if free_yaw else 0.0, err
 
 
 def to_orbit(model: RobotModel, sol: GaitSolution, hashes: dict[str, str] | None = None) -> Orbit:
     """The orbit artifact of a solved gait, with its figures of merit."""
     S = mirror_matrix(model.spec)
     act = model.index(model.actuators)
-    orbit = Orbit(model.spec.name, sol.nodes, sol.T, sol.alpha, sol.c, sol.theta_range, S,
-                  S[np.ix_(act, act)], hashes or {}, {})
+    right = sol.steps[0]
+    left = None
+    if len(sol.steps) == 2:
+        lf = sol.steps[1]
+        left = LeftStep(lf.nodes, lf.T, lf.alpha, lf.c, lf.theta_range)
+    orbit = Orbit(model.spec.name, right.nodes, right.T, right.alpha, right.c, right.theta_range, S,
+                  S[np.ix_(act, act)], hashes or {}, {}, left)
     orbit.metrics = gait_metrics(model, orbit) | {
         "solver_status": sol.solver_status, "solver_iterations": sol.solver_iterations,
         "seconds": sol.seconds, "constraint_violation": sol.constraint_violation,
@@ -425,19 +575,32 @@ def to_orbit(model: RobotModel, sol: GaitSolution, hashes: dict[str, str] | None
 
 def gait_metrics(model: RobotModel, orbit: Orbit) -> dict:
     """Step length, period, speed, CMT, peak torque, normal force and friction ratio at
-    the nodes of the right step."""
-    ph = orbit.phase("R")
-    n, X = model.n, ph.nodes
-    u = np.array([np.array(ph.law(X[:n, k])).ravel() for k in range(ph.steps + 1)])
-    qdd = [np.array(model["forward_dynamics_R"](X[:n, k], X[n:, k], u[k])).ravel()
-           for k in range(ph.steps + 1)]
-    F = np.array([np.array(model["grf_R"](X[:n, k], X[n:, k], qdd[k])).ravel()
-                  for k in range(ph.steps + 1)])
-    power = np.abs(u * X[n:][model.index(model.actuators)].T).sum(axis=1)
-    length = float(np.array(model["feet_R"](X[:n, -1], X[n:, -1])[1])[1, 0])
+    the nodes of both steps (per step as well for a free gait)."""
     weight = model.total_mass * model.spec.gravity
-    work = float(np.trapezoid(power, dx=ph.h))
-    return {"step_length": length, "period": 2 * ph.T, "step_duration": ph.T,
-            "speed": length / ph.T, "cmt": work / (weight * length),
-            "peak_torque": float(np.abs(u).max()), "min_normal_force": float(F[:, 2].min()),
-            "max_friction_ratio": float((np.hypot(F[:, 0], F[:, 1]) / F[:, 2]).max())}
+    n, act = model.n, model.index(model.actuators)
+    per = {}
+    for s in ("R", "L"):
+        ph = orbit.phase(s)
+        X = ph.nodes
+        u = np.array([np.array(ph.law(X[:n, k])).ravel() for k in range(ph.steps + 1)])
+        qdd = [np.array(model[f"forward_dynamics_{s}"](X[:n, k], X[n:, k], u[k])).ravel()
+               for k in range(ph.steps + 1)]
+        F = np.array([np.array(model[f"grf_{s}"](X[:n, k], X[n:, k], qdd[k])).ravel()
+                      for k in range(ph.steps + 1)])
+        power = np.abs(u * X[n:][act].T).sum(axis=1)
+        feet = model[f"feet_{s}"](X[:n, -1], X[n:, -1])
+        per[s] = {"step_length": float(np.array(feet[1 if s == "R" else 0])[1, 0]), "step_duration": ph.T,
+                  "work": float(np.trapezoid(power, dx=ph.h)), "peak_torque": float(np.abs(u).max()),
+                  "min_normal_force": float(F[:, 2].min()),
+                  "max_friction_ratio": float((np.hypot(F[:, 0], F[:, 1]) / F[:, 2]).max())}
+    R, L = per["R"], per["L"]
+    length, period = R["step_length"] + L["step_length"], R["step_duration"] + L["step_duration"]
+    out = {"step_length": length / 2, "period": period, "step_duration": period / 2,
+           "speed": length / period, "cmt": (R["work"] + L["work"]) / (weight * length),
+           "peak_torque": max(R["peak_torque"], L["peak_torque"]),
+           "min_normal_force": min(R["min_normal_force"], L["min_normal_force"]),
+           "max_friction_ratio": max(R["max_friction_ratio"], L["max_friction_ratio"]),
+           "symmetric": orbit.symmetric}
+    if not orbit.symmetric:
+        out["steps"] = per
+    return out
