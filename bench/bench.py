@@ -1,7 +1,8 @@
 """Benchmarks (not timed tests): prints its figures and writes results/bench.json.
 
-    python bench/bench.py            # BMI steps on random families, 3D sensitivities,
-                                     # Theorem 2 certificate, simulators (rigid, compliant)
+    python bench/bench.py            # 3D gait cold start, whole 3D exp design, BMI steps on
+                                     # random families, 3D sensitivities, Theorem 2
+                                     # certificate, simulators (rigid, compliant)
 
 The simulator figures use the shipped 3D design results/biped3d-exp/controller.yaml and a
 planar design made here (exp to ρ < 0.4).
@@ -75,13 +76,45 @@ def sensitivities_3d() -> dict:
     t = time.perf_counter()
     plant_sf(sf.layout.xi0)
     out["state_feedback_A_B_and_156_sensitivities_seconds"] = time.perf_counter() - t
-    # Theorem 2's condition (42) at ξ⁰ for the first exponential step (w = 1)
-    step = ExpStepSolver(lin.n, lin.p, w=1.0).solve(lin)
+    # Theorem 2's condition (42) at ξ⁰ for the first exponential step (the study's w)
+    step = ExpStepSolver(lin.n, lin.p, w=st.spec.exp.w).solve(lin)
     t = time.perf_counter()
     cert = certify_exp(plant, st.layout.xi0, step.dxi, step.mu)
     out["certify_theorem2"] = {"seconds": time.perf_counter() - t, "holds": cert.holds,
                                "max_eigenvalue": max(cert.max_eigenvalues), "gamma": cert.gamma}
     return out
+
+
+def gait_3d() -> dict:
+    """Cold start of the default 3D gait (no cache), as `bipedctl gait` runs it."""
+    from bipedctl.gait import load_gait
+    from bipedctl.gait.optimize import solve_gait, to_orbit
+    from bipedctl.model import build_model, load_robot
+
+    t = time.perf_counter()
+    model = build_model(load_robot(config_path("robots", "biped3d")))
+    sol = solve_gait(model, load_gait(config_path("gaits", "biped3d-0.6")))
+    seconds = time.perf_counter() - t
+    m = to_orbit(model, sol).metrics
+    return {"seconds": seconds, "cmt": m["cmt"], "speed": m["speed"], "step_length": m["step_length"],
+            "ipopt_iterations": sol.solver_iterations, "fixed_point_residual": sol.constraint_violation,
+            "stages": sol.stages}
+
+
+def design_3d() -> dict:
+    """The whole default `design exp` once the orbit exists (solver build included)."""
+    st = Study.open(config_path("studies", "biped3d-exp"))
+    orbit = st.orbit()
+    t = time.perf_counter()
+    plant = PoincarePlant(st.model, orbit, st.layout)
+    cfg = st.spec.exp
+    res = design_exp(plant, st.layout.xi0, w=cfg.w, max_iter=cfg.max_iter, target_rho=cfg.target_rho,
+                     scale=st.layout.parameter_scale[plant.free])
+    return {"seconds": time.perf_counter() - t, "status": res.status, "iterations": len(res.iterations),
+            "rho_initial": res.initial.spectral_radius, "rho_final": res.final.spectral_radius,
+            "h2_final": res.final.h2_norm,
+            "bmi_seconds": sum(r.bmi_seconds for r in res.iterations),
+            "ipopt_iterations": [r.solver_iterations for r in res.iterations]}
 
 
 def simulators() -> dict:
@@ -118,7 +151,8 @@ def simulators() -> dict:
 
 
 if __name__ == "__main__":
-    res = {"bmi": bmi_steps(), "poincare_3d": sensitivities_3d(), "simulators": simulators()}
+    res = {"gait_3d": gait_3d(), "design_3d": design_3d(), "bmi": bmi_steps(),
+           "poincare_3d": sensitivities_3d(), "simulators": simulators()}
     print(json.dumps(res, indent=2))
     Path("results").mkdir(exist_ok=True)
     Path("results/bench.json").write_text(json.dumps(res, indent=2) + "\n")
