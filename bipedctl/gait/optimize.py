@@ -88,6 +88,7 @@ class GaitSolution:
     constraint_violation: float  # max over shooting defects, dynamics and constraints
     objective: str
     stages: list[dict]
+    nlp_values: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)  # the NLP optimum by name
 
 
 def _initial_guess(model: RobotModel, spec: GaitSpec, N: int, T: float):
@@ -146,6 +147,14 @@ class _Transcription:
             return np.broadcast_to(a.reshape(shape, order="F") if a.size == size else a, shape).ravel("F")
         self.vars.append((sym, flat(lo), flat(hi), flat(guess)))
         return sym
+
+    def warm_start(self, values: dict[str, np.ndarray]) -> None:
+        """Replace the guesses of the variables named in ``values``."""
+        self.vars = [(sym, lo, hi, np.asarray(values[sym.name()], dtype=float).ravel("F"))
+                     if sym.name() in values else (sym, lo, hi, x0) for sym, lo, hi, x0 in self.vars]
+
+    def values(self, w: np.ndarray) -> dict[str, np.ndarray]:
+        return {sym.name(): self.value(w, sym) for sym, *_ in self.vars}
 
     def offset(self, sym: cs.MX) -> int:
         off = 0
@@ -311,8 +320,28 @@ def _yaw_index(model: RobotModel) -> int | None:
     return None
 
 
+def _mirrored(model: RobotModel, values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """A symmetric gait's NLP optimum as a free gait's: the left step's variables are the
+    mirror images of the right step's (states, stage accelerations, torques, power slacks,
+    and the impact's extended velocities and impulse, whose x components flip sign)."""
+    S = mirror_matrix(model.spec)
+    act = model.index(model.actuators)
+    Su = S[np.ix_(act, act)]
+    flip = np.diag([-1.0 if a == "x" else 1.0 for a in model.spec.base.translation])
+    d1 = values["alpha_R"].shape[1]
+    maps = {"X": np.kron(np.eye(2), S), "A": np.kron(np.eye(4), S), "T": 1.0, "alpha": Su,
+            "Pp": np.abs(Su), "Pm": np.abs(Su), "theta_range": 1.0, "T_k": 1.0,
+            "alpha_k": np.kron(np.eye(d1), Su), "theta_k": 1.0,
+            "qde_plus": np.block([[flip, np.zeros((len(flip), model.n))],
+                                  [np.zeros((model.n, len(flip))), S]]), "impulse": flip}
+    out = dict(values)
+    for name, M in maps.items():
+        out[f"{name}_L"] = M * values[f"{name}_R"] if np.isscalar(M) else M @ values[f"{name}_R"]
+    return out
+
+
 def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] | None = None,
-               print_level: int = 0) -> GaitSolution:
+               print_level: int = 0, warm: dict[str, np.ndarray] | None = None) -> GaitSolution:
     """Design the orbit; raises nothing on failure, the status says what happened.
 
     Symmetric gait: the right step, periodic through the R→L impact and the mirror S.
@@ -320,6 +349,13 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
     across the stride is a target too (0), since the two-step map is invariant under a
     uniform heading change and the refinement solves for that jump explicitly."""
     t_start = time.perf_counter()
+    if not spec.symmetric and warm is None:  # a cold free 3D NLP crawls; its symmetric twin does not
+        if log:
+            log("free gait: the symmetric optimum first, mirrored as the initial guess")
+        twin = solve_gait(model, spec.model_copy(update={"symmetric": True, "substeps": 1}), log=log,
+                          print_level=print_level)
+        if twin.solver_status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+            warm = _mirrored(model, twin.nlp_values)
     n, N = model.n, spec.intervals
     S = mirror_matrix(model.spec)
     S2 = np.kron(np.eye(2), S)
@@ -367,6 +403,8 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
     p_obj = cs.MX.sym("p_obj")  # 0: effort only; 1: CMT + effort regularization
     f = ((1 - p_obj) * 10 * effort + p_obj * (cmt + spec.effort_weight * effort)
          + spec.rate_weight * rate)
+    if warm:
+        tr.warm_start(warm)
     w, lbw, ubw, wg, g, lbg_, ubg_ = tr.arrays()
     nlp = {"x": w, "p": cs.vertcat(p_obj, targets), "f": f, "g": g}
     opts = {"ipopt.print_level": print_level, "print_time": False, "ipopt.sb": "yes",
@@ -374,16 +412,19 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
             "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_iter": 5,
             "ipopt.acceptable_constr_viol_tol": 1e-10,
             "expand": spec.expand}
+    if warm:  # start at the given point: no push into the interior, a small barrier
+        opts |= {"ipopt.bound_push": 1e-8, "ipopt.bound_frac": 1e-8, "ipopt.mu_init": 1e-4}
     solver = cs.nlpsol("gait", "ipopt", nlp, opts)
     if os.environ.get("BIPEDCTL_DEBUG_GAIT"):
-        gv, i0 = np.array(cs.Function("g", [w], [g])(wg)).ravel(), 0
+        gv = np.array(cs.Function("g", [w, targets], [g])(wg, goal_of(spec, len(steps), yaw))).ravel()
+        i0 = 0
         for line, size in tr.blocks:
             sl = slice(i0, i0 + size)
             v = np.maximum(lbg_[sl] - gv[sl], 0) + np.maximum(gv[sl] - ubg_[sl], 0)
             print(f"initial guess: constraint at line {line}: max violation {v.max():.3g}")
             i0 += size
     stages_log = []
-    goal = np.array([spec.length, T0] * len(steps) + ([0.0] if yaw is not None else []))
+    goal = goal_of(spec, len(steps), yaw)
     # what "met" means per target: relative for length and duration, absolute for the heading
     tol = np.array([spec.timing_tol * spec.length, spec.timing_tol * T0] * len(steps)
                    + ([0.1 * spec.fixed_point_tol] if yaw is not None else []))
@@ -437,13 +478,24 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
         if np.all(np.abs(offset) <= tol) or correction == 4:
             break
         # the coarse grid's RK4 error shifts length and duration a little: aim the NLP past
-        # the goal by that offset, moving its optimum by first-order sensitivity (no re-solve)
-        if predictor is None:
-            predictor = OptimumPredictor(solver, sol, np.concatenate([[p_final], targets_now]),
-                                         lbg_, ubg_, np.array(target_rows))
+        # the goal by that offset. Symmetric gait: move its optimum by first-order sensitivity
+        # (no re-solve). Free gait: its NLP is too flat in the asymmetric directions for that
+        # (the predicted torques diverged), so re-solve it warm.
         targets_now = targets_now + offset
+        if not spec.symmetric:
+            sol, ok = run(p_final, f"{spec.objective}, corrected targets", np.array(sol["x"]).ravel(), targets_now)
+        elif predictor is None:
+            predictor = OptimumPredictor(solver, sol, np.concatenate([[p_final], targets_now - offset]),
+                                         lbg_, ubg_, np.array(target_rows))
     return GaitSolution(result, stages_log[-1]["status"], sum(s["iterations"] for s in stages_log),
-                        time.perf_counter() - t_start, max(viol, resid), spec.objective, stages_log)
+                        time.perf_counter() - t_start, max(viol, resid), spec.objective, stages_log,
+                        tr.values(np.array(sol["x"]).ravel()))
+
+
+def goal_of(spec: GaitSpec, n_steps: int, yaw: int | None) -> np.ndarray:
+    """The NLP's target parameters: (length, duration) per step, then the heading jump (0)."""
+    T0 = spec.step_duration or spec.length / spec.speed
+    return np.array([spec.length, T0] * n_steps + ([0.0] if yaw is not None else []))
 
 
 def _step_length(model: RobotModel, step: StepSolution) -> float:
