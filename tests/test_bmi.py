@@ -150,3 +150,50 @@ def test_step_lmis_with_the_step_fixed_against_a_conic_solver(seed):
     # the step's µ* carries the trace regularization's small bias (≈ √δ, see steps.py)
     assert 1 - step.mu == pytest.approx(hi, abs=5e-3)
     assert np.sqrt(hi) == pytest.approx(np.max(np.abs(np.linalg.eigvals(Ah))), abs=2e-3)
+
+
+def test_w_is_a_parameter_of_the_built_step(exp_solver):
+    """One solver, two weights: a larger w buys a larger step for more decrease of ρ̂, and
+    each solve's objective is the true step objective for its own w."""
+    lin = MatrixPlant.random(6, 12, rho=1.3, seed=0, sigma=0.2)(np.zeros(12))
+    small, large = exp_solver.solve(lin, w=0.01), exp_solver.solve(lin, w=1.0)
+    assert small.step_norm < large.step_norm and large.rho_hat < small.rho_hat
+    for s, w in ((small, 0.01), (large, 1.0)):
+        assert s.objective == pytest.approx(-w * (1 - s.rho_hat**2) + s.step_norm**2)
+
+
+def test_trust_region_shrinks_w_where_the_first_order_model_overshoots():
+    """A family whose quadratic part dominates far from ξ = 0: the full-w step is rejected by
+    the real model, re-solved with w/10 (recorded as retries) or cut by backtracking, and w
+    follows the accepted fraction; the design still converges."""
+    from bipedctl.bmi.iterate import _next_w
+
+    plant = MatrixPlant.random(6, 12, rho=1.25, seed=5, sigma=0.2, quadratic=1.0)
+    res = design_exp(plant, np.zeros(12), w=5.0, max_iter=20)
+    assert res.status == "converged", res.reason
+    recs = res.iterations
+    assert any(r.retries > 0 or r.step_scale < 1 for r in recs)
+    assert all(r.w <= 5.0 for r in recs) and recs[0].w == pytest.approx(5.0 / 10 ** recs[0].retries)
+    for prev, nxt in zip(recs, recs[1:]):
+        assert nxt.w == pytest.approx(_next_w(prev.w, prev.step_scale, 5.0) / 10**nxt.retries)
+    assert _next_w(1.0, 1.0, 5.0) == 2.0 and _next_w(4.0, 1.0, 5.0) == 5.0 and _next_w(1.0, 0.25, 5.0) == 0.25
+
+
+def test_trust_step_retries_with_a_tenth_of_w():
+    """When no fraction (down to 1/32) of the step is accepted by the real model, the step
+    is re-solved with w/10; here the model accepts only |ξ| ≤ 0.05 and the step is w."""
+    from bipedctl.bmi.iterate import _trust_step
+    from bipedctl.bmi.steps import StepResult
+
+    plant = MatrixPlant(np.zeros((1, 1)), np.ones((1, 1, 1)), np.ones((1, 1)), np.zeros((1, 1, 1)),
+                        np.ones((1, 1)), np.array([0]))
+
+    def solve(w):
+        return StepResult(np.array([w]), 0.0, w * w, np.eye(1), "ok", True, 1, 0.0, 0.0, -1.0)
+
+    trial = _trust_step(solve, lambda s, w: None, plant, np.zeros(1), np.ones(1),
+                        lambda ln: abs(ln.A[0, 0]) <= 0.05, 5.0, None)
+    assert trial.retries == 1 and trial.w == pytest.approx(0.5) and trial.scale == 0.0625
+    assert trial.xi[0] == pytest.approx(0.03125)
+    why = _trust_step(solve, lambda s, w: None, plant, np.zeros(1), np.ones(1), lambda ln: False, 5.0, None)
+    assert isinstance(why, str) and "no fraction" in why
