@@ -112,6 +112,18 @@ def test_h2_design_reduces_the_norm_and_stays_stable():
     assert res.final.spectral_radius < 1
 
 
+
+def test_h2_design_keeps_its_stability_margin():
+    """On this family the free H2 iteration raises ρ from 0.70 to 0.88; with max_rho = 0.75
+    every accepted iterate stays below 0.75 and the H2 norm still decreases."""
+    plant = MatrixPlant.random(6, 10, rho=0.7, nd=3, seed=6, sigma=0.2, quadratic=0.01)
+    free = design_h2(plant, np.zeros(10), w=1.0, max_iter=4)
+    assert max(r.spectral_radius for r in free.iterations) > 0.8
+    kept = design_h2(plant, np.zeros(10), w=1.0, max_iter=4, max_rho=0.75)
+    assert kept.iterations and all(r.spectral_radius < 0.75 for r in kept.iterations)
+    assert kept.final.h2_norm < kept.initial.h2_norm
+
+
 @pytest.mark.parametrize("seed", [0, 4])
 def test_step_lmis_with_the_step_fixed_against_a_conic_solver(seed):
     """With Δξ fixed at each step's optimum, the remaining problems are LMIs: an independent

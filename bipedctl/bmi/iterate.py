@@ -192,12 +192,16 @@ def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "re
 
 
 def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 3,
-              target_h2: float | None = None, rel_tol: float = 1e-3,
+              target_h2: float | None = None, rel_tol: float = 1e-3, max_rho: float = 1.0,
               solver: H2StepSolver | None = None, on_iteration: Callback | None = None,
               history: list[IterationRecord] | None = None, scale: np.ndarray | None = None,
               certify: Certifier | None = None) -> DesignResult:
     """H2 design (Section V) from an exponentially stable ξ⁰: decrease ‖T_dc‖_H2 while the
     real model stays stable; stop at the target, on stagnation or after max_iter steps.
+    A step is accepted only if the real H2 norm decreases and ρ(A) stays below
+    max(``max_rho``, ρ of the start): the H2 step alone lets ρ creep towards 1, which
+    keeps the linear H2 small but shrinks the nonlinear basin (measured on the 3D robot:
+    ρ 0.66 → 0.98 and more falls under impact disturbances than the exp design).
     ``scale`` as in :func:`design_exp`; ``certify`` evaluates Theorem 3 at every iterate."""
     xi = np.array(xi0, dtype=float)
     d = np.ones(len(plant.free)) if scale is None else np.asarray(scale, dtype=float)
@@ -223,8 +227,13 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
                 return f"H2 step failed ({step.solver_status})"
             return None
 
+        rho_cap = max(max_rho, initial.spectral_radius)
+
+        def better(ln: Linearization, hb=h_before, cap=rho_cap) -> bool:
+            return spectral_radius(ln.A) < cap and h2_norm(ln.A, ln.B, ln.C) < hb
+
         trial = _trust_step(lambda wk, ln=scaled: solver.solve(ln, w=wk), usable, plant, xi, d,
-                            lambda ln, hb=h_before: h2_norm(ln.A, ln.B, ln.C) < hb, w_now, certify)
+                            better, w_now, certify)
         if isinstance(trial, str):
             if trial.startswith("H2 step failed"):
                 status, reason = "not_converged", trial

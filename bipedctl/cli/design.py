@@ -101,7 +101,7 @@ def run_design(kind: str, study: Path | None, out: Path, start: Path | None, ove
                                        history=list(history), scale=scale, certify=certifier)
     else:
         cfg = st.spec.h2.model_copy(update={k: v for k, v in overrides.items() if v is not None})
-        res = design_h2(plant, xi0, w=cfg.w, max_iter=cfg.max_iter, target_h2=cfg.target_h2,
+        res = design_h2(plant, xi0, w=cfg.w, max_iter=cfg.max_iter, target_h2=cfg.target_h2, max_rho=cfg.max_rho,
                         on_iteration=on_iteration, history=list(history), scale=scale,
                         certify=certifier)
     res.initial = Evaluation.of(initial)

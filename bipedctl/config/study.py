@@ -25,6 +25,7 @@ class H2Design(Strict):
     w: PositiveFloat = 0.1
     max_iter: PositiveInt = 3
     target_h2: PositiveFloat | None = None
+    max_rho: float = Field(0.9, gt=0, le=1)  # stability margin kept by the H2 iterations
 
 
 class StudySpec(Strict):
