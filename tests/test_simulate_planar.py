@@ -81,6 +81,22 @@ def test_simulate_cli(cache, tmp_path):
     assert bad.exit_code == 2 and not (tmp_path / "b").exists()
 
 
+def test_monte_carlo_runs_every_controller_on_the_same_seeds(cache, tmp_path):
+    """--trials K --compare F: both controllers, the same K seeds; the same controller twice
+    gives identical trials, and different seeds give different trials."""
+    exp_dir = tmp_path / "exp"
+    assert runner.invoke(app, ["design", "exp", str(STUDY), "--out", str(exp_dir)]).exit_code == 0
+    ctrl, out = str(exp_dir / "controller.yaml"), tmp_path / "mc"
+    res = runner.invoke(app, ["simulate", str(STUDY), "--controller", ctrl, "--compare", ctrl, "--steps", "4",
+                              "--perturb", "0.001", "--disturbance", "0.001", "--trials", "2", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    mc = json.loads((out / "summary.json").read_text())["monte_carlo"]
+    assert set(mc) == {"controller", "compare"} and mc["controller"] == mc["compare"]
+    a, b = mc["controller"]["trials"]
+    assert (a["seed"], b["seed"]) == (0, 1) and a["mean_com_velocity_deviation"] != b["mean_com_velocity_deviation"]
+    assert 0 <= mc["controller"]["fall_rate"] <= 1 and mc["controller"]["mean_steps"] <= 4
+
+
 def test_h2_design_rejects_disturbances_better_than_exp(study, orbit, designed):
     """Section VII-D in the planar model: under the same random post-impact velocity
     disturbances the H2 design's COM-velocity deviation is smaller than the exp design's.

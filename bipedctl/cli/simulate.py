@@ -119,12 +119,16 @@ def simulate(study: StudyArg = None,
     for label, r in results.items():
         console.print(f"{label}: {r.reason} after {r.steps} steps; decay rate {r.decay_rate():.4f}; "
                       f"COM-velocity deviation mean {r.com_velocity_deviation.mean():.3e}")
-    if trials > 1:
-        args = [(study, controller, model, contact, steps, perturb, disturbance, seed + k) for k in range(trials)]
-        with ProcessPoolExecutor(max_workers=2) as pool:
-            mc = list(pool.map(_trial, args))
-        report["monte_carlo"] = {"trials": mc, "fall_rate": float(np.mean([t["fell"] for t in mc]))}
-        console.print(f"Monte Carlo: fall rate {report['monte_carlo']['fall_rate']:.2f} over {trials} trials")
+    if trials > 1:  # every controller under the same K seeds (initial state and disturbances)
+        report["monte_carlo"] = {}
+        for label, (path, _) in runs.items():
+            args = [(study, path, model, contact, steps, perturb, disturbance, seed + k) for k in range(trials)]
+            with ProcessPoolExecutor(max_workers=2) as pool:
+                mc = list(pool.map(_trial, args))
+            report["monte_carlo"][label] = {"trials": mc, "fall_rate": float(np.mean([t["fell"] for t in mc])),
+                                            "mean_steps": float(np.mean([t["steps"] for t in mc]))}
+            console.print(f"Monte Carlo ({label}): fall rate {report['monte_carlo'][label]['fall_rate']:.2f}, "
+                          f"{report['monte_carlo'][label]['mean_steps']:.1f} steps on average over {trials} trials")
     r = results["controller"]
     np.savez(out / "trajectories.npz", samples=r.samples,
              **{f"t_{k}": t for k, t in enumerate(r.times)}, **{f"x_{k}": x for k, x in enumerate(r.states)})
