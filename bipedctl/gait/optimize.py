@@ -1,16 +1,15 @@
-"""Gait design: a symmetric period-one walking orbit by multiple shooting with the
-production RK4 grid itself, so the optimum is a fixed point of the discrete map by
-construction (single shooting is hopeless: the open-loop stride amplifies errors by
-~1e8, so no re-integration can reproduce the orbit to 1e-7), with implicit stage
-accelerations (ID(q, q̇, q̈) = B u*(θ)), Ipopt, and one
-shooting interval per production step.
+"""Gait design: a period-one walking orbit (Assumption 1) by multiple shooting with RK4
+intervals (single shooting is hopeless: the open-loop stride amplifies errors by ~1e8),
+implicit stage accelerations (ID(q, q̇, q̈) = B u*(θ)) and Ipopt; then Newton on the
+production grid (``substeps`` RK4 steps per NLP interval), so that the orbit is a fixed
+point of the discrete map the Poincaré stage differentiates, to ~1e-13.
 
-Decision variables (right stance; the left step is its mirror image): the shooting
-nodes X_k, the RK4 stage accelerations, the step duration T and the Bézier coefficients
-α of u*(θ). Because u* is a low-degree polynomial in θ, the torques cannot chatter on
-the mesh, which is what otherwise lets a |power| objective cheat.
+Decision variables per step (the right one, and for a free gait the left one; a
+symmetric gait's left step is the right one's mirror image): the shooting nodes X_k, the
+RK4 stage accelerations, the step duration T and the Bézier coefficients α of u*(θ).
+Because u* is a low-degree polynomial in θ, the torques cannot chatter on the mesh,
+which is what otherwise lets a |power| objective cheat.
 """
-
 from __future__ import annotations
 
 import dataclasses
@@ -299,17 +298,19 @@ def _impact(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str, 
     return qde_p[nt:]
 
 
-def _landing(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str, x_minus, targets) -> None:
+def _landing(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str, x_minus, targets) -> int:
     """Guard S at the end of ``stance`` (swing foot on the ground, descending), the step's
-    length and duration targets, and its width (3D)."""
+    length target and its width (3D); returns the row of the length constraint."""
     n = model.n
     pR, pL, vR, vL = model[f"feet_{stance}"](x_minus[:n], x_minus[n:])
     p, v, side = (pL, vL, -1.0) if stance == "R" else (pR, vR, 1.0)
     tr.add(p[2], 0, 0)
     tr.add(v[2], -np.inf, -spec.landing_velocity)
+    row = tr.rows
     tr.add(p[1] - targets[0], 0, 0)
     if model.n_translation == 3 and spec.step_width is not None:
         tr.add(p[0] - side * spec.step_width, 0, 0)
+    return row
 
 
 def _yaw_index(model: RobotModel) -> int | None:
@@ -377,8 +378,7 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
         x_minus = st.X[:, N]
         guess = Xg[:, N] if st.stance == "R" else S2 @ Xg[:, N]
         qd_plus = _impact(tr, model, spec, st.stance, x_minus, guess)
-        target_rows.append(tr.rows + 2)  # the length row follows the guard's height and descent rows
-        _landing(tr, model, spec, st.stance, x_minus, targets[2 * i:])
+        target_rows.append(_landing(tr, model, spec, st.stance, x_minus, targets[2 * i:]))
         target_rows.append(tr.rows)
         tr.add(st.T - targets[2 * i + 1], 0, 0)
         if spec.symmetric:  # periodic through the impact and the mirror
