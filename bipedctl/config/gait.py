@@ -33,6 +33,7 @@ class GaitSpec(BaseModel):
     expand: bool = False  # expand the whole NLP to SX (faster iterations, slow and big to build)
     fixed_point_tol: PositiveFloat = 1e-7
     timing_tol: PositiveFloat = 1e-4  # relative error of the refined orbit's step length and duration
+    proximal_weight: float = Field(3e-4, ge=0)  # free gait: ε‖w − w_last‖² in the timing re-solves
 
     @model_validator(mode="after")
     def _one_timing(self):

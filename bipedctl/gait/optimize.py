@@ -406,7 +406,11 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
     if warm:
         tr.warm_start(warm)
     w, lbw, ubw, wg, g, lbg_, ubg_ = tr.arrays()
-    nlp = {"x": w, "p": cs.vertcat(p_obj, targets), "f": f, "g": g}
+    # proximal term for warm re-solves: keeps a flat NLP (the free gait's asymmetric modes)
+    # near its last optimum, so that the optimum moves smoothly with the targets
+    prox, w_ref = cs.MX.sym("prox"), cs.MX.sym("w_ref", w.shape[0])
+    f = f + prox * cs.sumsqr(w - w_ref)
+    nlp = {"x": w, "p": cs.vertcat(p_obj, targets, prox, w_ref), "f": f, "g": g}
     opts = {"ipopt.print_level": print_level, "print_time": False, "ipopt.sb": "yes",
             "ipopt.max_iter": spec.max_iter, "ipopt.tol": 1e-7, "ipopt.constr_viol_tol": 1e-10,
             "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_iter": 5,
@@ -426,12 +430,17 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
     stages_log = []
     goal = goal_of(spec, len(steps), yaw)
     # what "met" means per target: relative for length and duration, absolute for the heading
+    # jump, and tight: the unstable closed-loop stride amplifies a heading mismatch ~200× (a
+    # 9e-9 jump broke the 1e-7 invariance under random controllers on the 3D robot)
     tol = np.array([spec.timing_tol * spec.length, spec.timing_tol * T0] * len(steps)
-                   + ([0.1 * spec.fixed_point_tol] if yaw is not None else []))
+                   + ([1e-3 * spec.fixed_point_tol] if yaw is not None else []))
 
-    def run(p: float, name: str, x0: np.ndarray, tgt: np.ndarray):
+    def params(p: float, tgt: np.ndarray, weight: float = 0.0, ref: np.ndarray | None = None) -> np.ndarray:
+        return np.concatenate([[p], tgt, [weight], wg if ref is None else ref])
+
+    def run(p: float, name: str, x0: np.ndarray, tgt: np.ndarray, weight: float = 0.0):
         t0 = time.perf_counter()
-        sol = solver(x0=x0, p=np.concatenate([[p], tgt]), lbx=lbw, ubx=ubw, lbg=lbg_, ubg=ubg_)
+        sol = solver(x0=x0, p=params(p, tgt, weight, x0), lbx=lbw, ubx=ubw, lbg=lbg_, ubg=ubg_)
         st = solver.stats()
         stages_log.append({"objective": name, "status": st["return_status"],
                            "iterations": st["iter_count"], "seconds": time.perf_counter() - t0})
@@ -449,8 +458,11 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
             sol, ok = run(1.0, "cmt", np.array(sol["x"]).ravel(), goal)
     gval = np.array(sol["g"]).ravel()
     viol = float(np.max(np.maximum(lbg_ - gval, 0) + np.maximum(gval - ubg_, 0)))
-    targets_now, predictor, fine = goal.copy(), None, None
-    for correction in range(5 if spec.substeps > 1 else 1):
+    targets_now, predictor, fine, last = goal.copy(), None, None, None
+    # corrections: the predictor's chord converges in 1–2; the free gait's proximal
+    # re-solves move part of the way each time (≈ ×0.5 per re-solve on the 3D robot)
+    corrections = 0 if spec.substeps == 1 else 4 if spec.symmetric else 15
+    for correction in range(corrections + 1):
         wk = np.array(sol["x"]).ravel() if predictor is None else predictor(targets_now)
         result = []
         for st in steps:
@@ -475,17 +487,27 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
         resid = max(resid, abs(jump))
         result = fine
         offset = goal - got
-        if np.all(np.abs(offset) <= tol) or correction == 4:
+        if np.all(np.abs(offset) <= tol) or correction == corrections:
             break
         # the coarse grid's RK4 error shifts length and duration a little: aim the NLP past
         # the goal by that offset. Symmetric gait: move its optimum by first-order sensitivity
         # (no re-solve). Free gait: its NLP is too flat in the asymmetric directions for that
         # (the predicted torques diverged), so re-solve it warm.
-        targets_now = targets_now + offset
+        step = offset.copy()
+        if not spec.symmetric and last is not None:
+            # secant per target: a damped re-solve moves `got` by a fraction g of the target
+            # change; dividing by g turns the linear ×(1−g) convergence into a secant step
+            dt, dg = targets_now - last[0], got - last[1]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                gain = np.where(np.abs(dt) > 0, dg / dt, 1.0)
+            step = np.where((gain > 0.2) & (gain < 2.0), offset / gain, offset)
+        last = (targets_now.copy(), got.copy())
+        targets_now = targets_now + step
         if not spec.symmetric:
-            sol, ok = run(p_final, f"{spec.objective}, corrected targets", np.array(sol["x"]).ravel(), targets_now)
+            sol, ok = run(p_final, f"{spec.objective}, corrected targets", np.array(sol["x"]).ravel(), targets_now,
+                          spec.proximal_weight)
         elif predictor is None:
-            predictor = OptimumPredictor(solver, sol, np.concatenate([[p_final], targets_now - offset]),
+            predictor = OptimumPredictor(solver, sol, params(p_final, targets_now - step),
                                          lbg_, ubg_, np.array(target_rows))
     return GaitSolution(result, stages_log[-1]["status"], sum(s["iterations"] for s in stages_log),
                         time.perf_counter() - t_start, max(viol, resid), spec.objective, stages_log,
@@ -514,7 +536,7 @@ class OptimumPredictor:
     point leaves every multiplier slightly positive, so multipliers would mark too many).
     Held variables: bound multipliers above ``bound_tol`` (the power slacks at zero have
     multipliers ~2e-4 and a flat Hessian; held, they leave the KKT matrix regular).
-    ``rows[k]`` is the constraint row whose right-hand side is parameter k (after p[0])."""
+    ``rows[k]`` is the constraint row whose right-hand side is parameter k + 1 of ``p``."""
 
     def __init__(self, solver: cs.Function, sol: dict, p: np.ndarray, lbg, ubg, rows: np.ndarray,
                  slack_tol: float = 1e-6, bound_tol: float = 1e-5) -> None:
@@ -532,7 +554,7 @@ class OptimumPredictor:
         Ja = Jg[active][:, free]
         K = bmat([[H[free][:, free], Ja.T], [Ja, -1e-12 * identity(len(active))]], format="csc")
         self.lu = splu(K)
-        self.w, self.p_targets = w, p[1:]
+        self.w, self.p_targets = w, p[1: 1 + len(rows)]
         self.rows_in_active = np.searchsorted(active, rows)
         self.nf = len(free)
 
