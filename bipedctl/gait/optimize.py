@@ -88,6 +88,7 @@ class GaitSolution:
     objective: str
     stages: list[dict]
     nlp_values: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)  # the NLP optimum by name
+    heading_jump: float = 0.0  # free gait: heading change per stride of the refined orbit [rad]
 
 
 def _initial_guess(model: RobotModel, spec: GaitSpec, N: int, T: float):
@@ -458,10 +459,10 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
             sol, ok = run(1.0, "cmt", np.array(sol["x"]).ravel(), goal)
     gval = np.array(sol["g"]).ravel()
     viol = float(np.max(np.maximum(lbg_ - gval, 0) + np.maximum(gval - ubg_, 0)))
-    targets_now, predictor, fine, last = goal.copy(), None, None, None
+    targets_now, predictor, fine, last, heading_jump = goal.copy(), None, None, None, 0.0
     # corrections: the predictor's chord converges in 1–2; the free gait's proximal
     # re-solves move part of the way each time (≈ ×0.5 per re-solve on the 3D robot)
-    corrections = 0 if spec.substeps == 1 else 4 if spec.symmetric else 15
+    corrections = 0 if spec.substeps == 1 else 4 if spec.symmetric else 10
     for correction in range(corrections + 1):
         wk = np.array(sol["x"]).ravel() if predictor is None else predictor(targets_now)
         result = []
@@ -484,7 +485,7 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
                 f"{max(resid, abs(jump)):.1e}, steps " + ", ".join(f"{_step_length(model, f):.5f} m in "
                                                                     f"{f.T:.5f} s" for f in fine)
                 + f" ({time.perf_counter() - t0:.1f} s)")
-        resid = max(resid, abs(jump))
+        resid, heading_jump = max(resid, abs(jump)), jump
         result = fine
         offset = goal - got
         if np.all(np.abs(offset) <= tol) or correction == corrections:
@@ -511,7 +512,7 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
                                          lbg_, ubg_, np.array(target_rows))
     return GaitSolution(result, stages_log[-1]["status"], sum(s["iterations"] for s in stages_log),
                         time.perf_counter() - t_start, max(viol, resid), spec.objective, stages_log,
-                        tr.values(np.array(sol["x"]).ravel()))
+                        tr.values(np.array(sol["x"]).ravel()), heading_jump)
 
 
 def goal_of(spec: GaitSpec, n_steps: int, yaw: int | None) -> np.ndarray:
@@ -643,7 +644,7 @@ def to_orbit(model: RobotModel, sol: GaitSolution, hashes: dict[str, str] | None
     orbit.metrics = gait_metrics(model, orbit) | {
         "solver_status": sol.solver_status, "solver_iterations": sol.solver_iterations,
         "seconds": sol.seconds, "constraint_violation": sol.constraint_violation,
-        "objective": sol.objective, "stages": sol.stages}
+        "heading_jump": sol.heading_jump, "objective": sol.objective, "stages": sol.stages}
     return orbit
 
 
