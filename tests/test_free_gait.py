@@ -72,3 +72,23 @@ def test_design_and_simulation_on_the_free_gait(free):
     sim = RigidSimulator(st.model, orbit, st.layout, res.xi)
     r = sim.run(steps=10)
     assert not r.fell and r.distances.max() < 1e-4
+
+
+@pytest.mark.slow
+def test_3d_free_gait_is_a_fixed_point_for_any_controller():
+    """The 3D free gait (≈ 3.5 min): both steps on target, a true fixed point of the
+    two-step map (the heading closed by the refinement's torque offset), and invariant
+    under random decentralized controllers to 1e-7 through the unstable stride."""
+    from bipedctl.gait.service import design_orbit, gait_is_valid
+
+    st = Study.open(config_path("studies", "biped3d-exp"))
+    orbit = design_orbit(st.model, st.paths["robot"], config_path("gaits", "biped3d-0.6-free"))
+    m = orbit.metrics
+    assert gait_is_valid(orbit, 1e-7) is None and not orbit.symmetric
+    assert m["speed"] == pytest.approx(0.6, rel=1e-4) and m["cmt"] <= 0.07
+    assert abs(m["heading_torque"]) < 1e-2
+    plant = PoincarePlant(st.model, orbit, st.layout)
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        xi = st.layout.xi0 + 0.05 * rng.normal(size=st.layout.xi0.shape)
+        assert np.abs(plant.stride(orbit.x_star, xi) - orbit.x_star).max() < 1e-7

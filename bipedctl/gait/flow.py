@@ -50,22 +50,24 @@ def rk4_step(f, x, h):
     return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
-def feedforward_rhs(model: RobotModel, stance: str, law: FeedforwardLaw):
+def feedforward_rhs(model: RobotModel, stance: str, law: FeedforwardLaw, du=0):
+    """ẋ = f_s(x) + g_s(x)(u*(θ) + du), du a constant torque offset (0 by default)."""
     n = model.n
     fd = model[f"forward_dynamics_{stance}"]
 
     def f(x):
-        return cs.vertcat(x[n:], fd(x[:n], x[n:], law(x[:n])))
+        return cs.vertcat(x[n:], fd(x[:n], x[n:], law(x[:n]) + du))
 
     return f
 
 
 def phase_map(model: RobotModel, stance: str, law: FeedforwardLaw, steps: int) -> cs.Function:
-    """(x0, T) ↦ x(T) after ``steps`` RK4 steps of h = T/steps (MX, differentiable)."""
-    n2 = 2 * model.n
-    x, h = cs.MX.sym("x", n2), cs.MX.sym("h")
-    step = cs.Function("step", [x, h], [rk4_step(feedforward_rhs(model, stance, law), x, h)])
+    """(x0, T, du) ↦ x(T) after ``steps`` RK4 steps of h = T/steps with the torques
+    u*(θ) + du (du constant, e.g. 0; MX, differentiable)."""
+    n2, m = 2 * model.n, len(model.actuators)
+    x, h, du = cs.MX.sym("x", n2), cs.MX.sym("h"), cs.MX.sym("du", m)
+    step = cs.Function("step", [x, h, du], [rk4_step(feedforward_rhs(model, stance, law, du), x, h)])
     acc = step.mapaccum("acc", steps, [0], [0])
-    x0, T = cs.MX.sym("x0", n2), cs.MX.sym("T")
-    xs = acc(x0, cs.repmat(T / steps, 1, steps))
-    return cs.Function(f"phase_{stance}", [x0, T], [xs[:, -1], xs], ["x0", "T"], ["xT", "traj"])
+    x0, T, du0 = cs.MX.sym("x0", n2), cs.MX.sym("T"), cs.MX.sym("du", m)
+    xs = acc(x0, cs.repmat(T / steps, 1, steps), cs.repmat(du0, 1, steps))
+    return cs.Function(f"phase_{stance}", [x0, T, du0], [xs[:, -1], xs], ["x0", "T", "du"], ["xT", "traj"])

@@ -88,7 +88,7 @@ class GaitSolution:
     objective: str
     stages: list[dict]
     nlp_values: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)  # the NLP optimum by name
-    heading_jump: float = 0.0  # free gait: heading change per stride of the refined orbit [rad]
+    heading_torque: float = 0.0  # free gait: torque offset that closes the refined orbit's heading [N m]
 
 
 def _initial_guess(model: RobotModel, spec: GaitSpec, N: int, T: float):
@@ -347,9 +347,8 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
     """Design the orbit; raises nothing on failure, the status says what happened.
 
     Symmetric gait: the right step, periodic through the R→L impact and the mirror S.
-    Free gait: a right and a left step, periodic through both impacts; the heading jump
-    across the stride is a target too (0), since the two-step map is invariant under a
-    uniform heading change and the refinement solves for that jump explicitly."""
+    Free gait: a right and a left step, periodic through both impacts, warm-started from
+    the symmetric optimum mirrored; see :func:`refine_orbit` for its heading."""
     t_start = time.perf_counter()
     if not spec.symmetric and warm is None:  # a cold free 3D NLP crawls; its symmetric twin does not
         if log:
@@ -368,9 +367,8 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
     stances = ("R",) if spec.symmetric else ("R", "L")
     yaw = None if spec.symmetric else _yaw_index(model)
     tr = _Transcription()
-    # parameters: objective blend, then per step (length, duration) and, free 3D gait, the heading jump
-    n_targets = 2 * len(stances) + (yaw is not None)
-    targets = cs.MX.sym("targets", n_targets)
+    # parameters: objective blend, then per step (length, duration)
+    targets = cs.MX.sym("targets", 2 * len(stances))
     steps, target_rows = [], []
     for s in stances:  # the left step's guess and phasing are the right step's mirror images
         steps.append(_step(tr, model, spec, s, c if s == "R" else c @ S, Xg if s == "R" else S2 @ Xg, T0))
@@ -386,11 +384,7 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
             tr.add(nxt.X[:n, 0] - cs.DM(S) @ x_minus[:n], 0, 0)
             tr.add(nxt.X[n:, 0] - cs.DM(S) @ qd_plus, 0, 0)
         else:
-            jump = cs.MX.zeros(n)
-            if yaw is not None and nxt.stance == "R":
-                jump[yaw] = targets[-1]
-                target_rows.append(tr.rows + yaw)
-            tr.add(nxt.X[:n, 0] - x_minus[:n] - jump, 0, 0)
+            tr.add(nxt.X[:n, 0] - x_minus[:n], 0, 0)
             tr.add(nxt.X[n:, 0] - qd_plus, 0, 0)
     if spec.symmetric and model.n_translation == 3:
         tr.add(steps[0].X[0, 0] + steps[0].X[0, N], 0, 0)  # yaw: mirror-symmetric about the walking direction
@@ -421,7 +415,7 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
         opts |= {"ipopt.bound_push": 1e-8, "ipopt.bound_frac": 1e-8, "ipopt.mu_init": 1e-4}
     solver = cs.nlpsol("gait", "ipopt", nlp, opts)
     if os.environ.get("BIPEDCTL_DEBUG_GAIT"):
-        gv = np.array(cs.Function("g", [w, targets], [g])(wg, goal_of(spec, len(steps), yaw))).ravel()
+        gv = np.array(cs.Function("g", [w, targets], [g])(wg, goal_of(spec, len(steps)))).ravel()
         i0 = 0
         for line, size in tr.blocks:
             sl = slice(i0, i0 + size)
@@ -429,12 +423,8 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
             print(f"initial guess: constraint at line {line}: max violation {v.max():.3g}")
             i0 += size
     stages_log = []
-    goal = goal_of(spec, len(steps), yaw)
-    # what "met" means per target: relative for length and duration, absolute for the heading
-    # jump, and tight: the unstable closed-loop stride amplifies a heading mismatch ~200× (a
-    # 9e-9 jump broke the 1e-7 invariance under random controllers on the 3D robot)
-    tol = np.array([spec.timing_tol * spec.length, spec.timing_tol * T0] * len(steps)
-                   + ([1e-3 * spec.fixed_point_tol] if yaw is not None else []))
+    goal = goal_of(spec, len(steps))
+    tol = np.array([spec.timing_tol * spec.length, spec.timing_tol * T0] * len(steps))
 
     def params(p: float, tgt: np.ndarray, weight: float = 0.0, ref: np.ndarray | None = None) -> np.ndarray:
         return np.concatenate([[p], tgt, [weight], wg if ref is None else ref])
@@ -459,10 +449,10 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
             sol, ok = run(1.0, "cmt", np.array(sol["x"]).ravel(), goal)
     gval = np.array(sol["g"]).ravel()
     viol = float(np.max(np.maximum(lbg_ - gval, 0) + np.maximum(gval - ubg_, 0)))
-    targets_now, predictor, fine, last, heading_jump = goal.copy(), None, None, None, 0.0
-    # corrections: the predictor's chord converges in 1–2; the free gait's proximal
-    # re-solves move part of the way each time (≈ ×0.5 per re-solve on the 3D robot)
-    corrections = 0 if spec.substeps == 1 else 4 if spec.symmetric else 10
+    targets_now, predictor, fine, last, heading_torque = goal.copy(), None, None, None, 0.0
+    # corrections: the predictor's chord converges in 1–2, the free gait's proximal re-solves
+    # (with a secant step) in a few
+    corrections = 0 if spec.substeps == 1 else 4 if spec.symmetric else 8
     for correction in range(corrections + 1):
         wk = np.array(sol["x"]).ravel() if predictor is None else predictor(targets_now)
         result = []
@@ -477,15 +467,16 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
         if fine is not None:  # the last refined orbit is the closer start for Newton
             result = [dataclasses.replace(r, nodes=f.nodes[:, :: spec.substeps], T=f.T)
                       for r, f in zip(result, fine, strict=True)]
-        fine, jump, resid = refine_orbit(model, result, spec.substeps, None if yaw is None else yaw,
-                                         S if spec.symmetric else None)
-        got = np.array([x for f in fine for x in (_step_length(model, f), f.T)] + ([jump] if yaw is not None else []))
+        heading = (yaw, model.actuators.index("right_hip_pitch")) \
+            if yaw is not None and "right_hip_pitch" in model.actuators else None  # the left step's swing hip
+        fine, heading_torque, resid = refine_orbit(model, result, spec.substeps, S if spec.symmetric else None,
+                                                   heading)
+        got = np.array([x for f in fine for x in (_step_length(model, f), f.T)])
         if log:
             log(f"orbit refined to {fine[0].nodes.shape[1] - 1} RK4 steps per phase: fixed-point residual "
-                f"{max(resid, abs(jump)):.1e}, steps " + ", ".join(f"{_step_length(model, f):.5f} m in "
-                                                                    f"{f.T:.5f} s" for f in fine)
+                f"{resid:.1e}, steps " + ", ".join(f"{_step_length(model, f):.5f} m in {f.T:.5f} s" for f in fine)
+                + (f", heading torque {heading_torque:.1e} N m" if heading else "")
                 + f" ({time.perf_counter() - t0:.1f} s)")
-        resid, heading_jump = max(resid, abs(jump)), jump
         result = fine
         offset = goal - got
         if np.all(np.abs(offset) <= tol) or correction == corrections:
@@ -512,13 +503,13 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
                                          lbg_, ubg_, np.array(target_rows))
     return GaitSolution(result, stages_log[-1]["status"], sum(s["iterations"] for s in stages_log),
                         time.perf_counter() - t_start, max(viol, resid), spec.objective, stages_log,
-                        tr.values(np.array(sol["x"]).ravel()), heading_jump)
+                        tr.values(np.array(sol["x"]).ravel()), heading_torque)
 
 
-def goal_of(spec: GaitSpec, n_steps: int, yaw: int | None) -> np.ndarray:
-    """The NLP's target parameters: (length, duration) per step, then the heading jump (0)."""
+def goal_of(spec: GaitSpec, n_steps: int) -> np.ndarray:
+    """The NLP's target parameters: (length, duration) per step."""
     T0 = spec.step_duration or spec.length / spec.speed
-    return np.array([spec.length, T0] * n_steps + ([0.0] if yaw is not None else []))
+    return np.array([spec.length, T0] * n_steps)
 
 
 def _step_length(model: RobotModel, step: StepSolution) -> float:
@@ -567,48 +558,48 @@ class OptimumPredictor:
         return self.w + dw
 
 
-def refine_orbit(model: RobotModel, steps: list[StepSolution], substeps: int, yaw: int | None = None,
-                 mirror: np.ndarray | None = None, iters: int = 15) -> tuple[list[StepSolution], float, float]:
+def refine_orbit(model: RobotModel, steps: list[StepSolution], substeps: int, mirror: np.ndarray | None = None,
+                 heading: tuple[int, int] | None = None,
+                 iters: int = 15) -> tuple[list[StepSolution], float, float]:
     """The same orbit on a grid ``substeps`` times finer: Newton on the multiple-shooting
     equations (segments = the given nodes, each ``substeps`` RK4 steps, u*(θ) fixed), the
     impacts, periodicity (through the ``mirror`` for a symmetric gait) and the guards;
-    unknowns the nodes and each step's T. For a free gait with a heading coordinate ``yaw``
+    unknowns the nodes and each step's T.
+
+    ``heading = (yaw, actuator)``, for a free gait of a robot with a heading coordinate:
     the stride map is invariant under a uniform heading change, so the initial heading is
-    held and the heading jump across the stride is an unknown too. Returns the fine steps,
-    that jump (0: a true period-one orbit) and the residual ‖r‖∞. The fine grid is what
-    makes the discrete map agree with the continuous closed loop."""
-    n = model.n
-    zs, res, trajs, sizes = [], [], [], []
-    parts = []
+    held, and the finer grid's small turn per stride is cancelled by one more unknown, a
+    constant torque offset δ on ``actuator`` during the left step (added to its Bézier
+    coefficients, so the orbit stays one of u*(θ)). Returns the fine steps, δ (0 without
+    ``heading``) and the residual ‖r‖∞. The fine grid is what makes the discrete map
+    agree with the continuous closed loop."""
+    n, m = model.n, len(model.actuators)
+    delta = cs.MX.sym("delta", 1 if heading else 0)
+    zs, res, trajs, parts = [], [], [], []
     for st in steps:
         N = st.nodes.shape[1] - 1
         Z = cs.MX.sym(f"Z_{st.stance}", 2 * n * (N + 1) + 1)
         Xz, Tz = cs.reshape(Z[:-1], 2 * n, N + 1), Z[-1]
-        ends, traj = phase_map(model, st.stance, st.law, substeps).map(N)(Xz[:, :N], cs.repmat(Tz / N, 1, N))
+        du = cs.MX.zeros(m)
+        if heading and st.stance == "L":
+            du[heading[1]] = delta
+        ends, traj = phase_map(model, st.stance, st.law, substeps).map(N)(
+            Xz[:, :N], cs.repmat(Tz / N, 1, N), cs.repmat(du, 1, N))
         res.append(cs.vec(ends - Xz[:, 1:]))
         zs.append(Z)
         trajs.append(traj)
-        parts.append((st.stance, Xz))
-        sizes.append(N)
-    free_yaw = yaw is not None and mirror is None
-    jump = cs.MX.sym("jump", 1 if free_yaw else 0)
-    for i, (s, Xz) in enumerate(parts):
-        N = sizes[i]
+        parts.append((st.stance, Xz, N))
+    for i, (s, Xz, N) in enumerate(parts):
         qN, vN = Xz[:n, N], Xz[n:, N]
         qd_plus = model[f"impact_{s}{OTHER[s]}"](qN, vN)[0]
         nxt = parts[(i + 1) % len(parts)][1]
-        if mirror is not None:
-            res += [cs.DM(mirror) @ qN - nxt[:n, 0], cs.DM(mirror) @ qd_plus - nxt[n:, 0]]
-        else:
-            shift = cs.MX.zeros(n)
-            if free_yaw and i == len(parts) - 1:
-                shift[yaw] = jump
-            res += [qN + shift - nxt[:n, 0], qd_plus - nxt[n:, 0]]
+        M = cs.DM(mirror) if mirror is not None else cs.DM.eye(n)
+        res += [M @ qN - nxt[:n, 0], M @ qd_plus - nxt[n:, 0]]
         res.append(model[f"feet_{s}"](qN, vN)[1 if s == "R" else 0][2])
-    z0 = np.concatenate([np.concatenate([st.nodes.ravel("F"), [st.T]]) for st in steps] + ([[0.0]] if free_yaw else []))
-    if free_yaw:
-        res.append(parts[0][1][yaw, 0] - float(steps[0].nodes[yaw, 0]))  # hold the heading
-    Zall = cs.vertcat(*zs, jump)
+    if heading:
+        res.append(parts[0][1][heading[0], 0] - float(steps[0].nodes[heading[0], 0]))  # hold the heading
+    z0 = np.concatenate([np.concatenate([st.nodes.ravel("F"), [st.T]]) for st in steps] + [np.zeros(delta.numel())])
+    Zall = cs.vertcat(*zs, delta)
     r = cs.vertcat(*res)
     residual = cs.Function("residual", [Zall], [r, *trajs])
     jac = cs.Function("jacobian", [Zall], [cs.jacobian(r, Zall)])  # 10x the cost of the residual
@@ -620,14 +611,18 @@ def refine_orbit(model: RobotModel, steps: list[StepSolution], substeps: int, ya
         if err < 1e-12:
             break
         z = z - spsolve(csc_matrix(jac(z).sparse()), rv)
+    d = float(z[-1]) if heading else 0.0
     fine, off = [], 0
     for st, traj in zip(steps, out[1:], strict=True):
         size = st.nodes.size
         X0 = z[off: off + size].reshape(st.nodes.shape, order="F")
         T = float(z[off + size])
         off += size + 1
-        fine.append(dataclasses.replace(st, nodes=np.hstack([X0[:, :1], np.array(traj)]), T=T))
-    return fine, float(z[-1]) if free_yaw else 0.0, err
+        alpha = st.alpha.copy()
+        if heading and st.stance == "L":
+            alpha[heading[1]] += d  # Bézier basis sums to 1: a constant offset on every coefficient
+        fine.append(dataclasses.replace(st, nodes=np.hstack([X0[:, :1], np.array(traj)]), T=T, alpha=alpha))
+    return fine, d, err
 
 
 def to_orbit(model: RobotModel, sol: GaitSolution, hashes: dict[str, str] | None = None) -> Orbit:
@@ -644,7 +639,7 @@ def to_orbit(model: RobotModel, sol: GaitSolution, hashes: dict[str, str] | None
     orbit.metrics = gait_metrics(model, orbit) | {
         "solver_status": sol.solver_status, "solver_iterations": sol.solver_iterations,
         "seconds": sol.seconds, "constraint_violation": sol.constraint_violation,
-        "heading_jump": sol.heading_jump, "objective": sol.objective, "stages": sol.stages}
+        "heading_torque": sol.heading_torque, "objective": sol.objective, "stages": sol.stages}
     return orbit
 
 

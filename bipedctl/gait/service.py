@@ -28,10 +28,6 @@ def gait_is_valid(orbit: Orbit, tol: float) -> str | None:
     m = orbit.metrics
     if m.get("solver_status") not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
         return f"the gait optimizer failed: {m.get('solver_status')}"
-    if abs(m.get("heading_jump", 0.0)) > 1e-3 * tol:
-        return (f"the refined free gait turns by {m['heading_jump']:.1e} rad per stride (at most "
-                f"{1e-3 * tol:.0e}: the unstable closed-loop stride amplifies a heading mismatch "
-                "~200×, so it would not be a fixed point for every controller)")
     if m.get("constraint_violation", 1.0) > tol:
         return f"constraint violation {m['constraint_violation']:.1e} exceeds {tol:.0e}"
     for s in ("R", "L"):
