@@ -208,4 +208,4 @@ def test_trust_step_retries_with_a_tenth_of_w():
     assert trial.retries == 1 and trial.w == pytest.approx(0.5) and trial.scale == 0.0625
     assert trial.xi[0] == pytest.approx(0.03125)
     why = _trust_step(solve, lambda s, w: None, plant, np.zeros(1), np.ones(1), lambda ln: False, 5.0, None)
-    assert isinstance(why, str) and "no fraction" in why
+    assert trial.__class__ is not why.__class__ and why.reason is None  # usable steps, none helped

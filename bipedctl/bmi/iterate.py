@@ -122,13 +122,21 @@ def _backtrack(plant: Plant, xi: np.ndarray, dxi: np.ndarray,
     return None
 
 
+@dataclass(frozen=True)
+class _NoStep:
+    """Why no step was accepted: a solve was unusable (``reason``, the latest such), or every
+    solve was usable but no fraction of it helped the real model (``reason`` is None)."""
+
+    reason: str | None
+
+
 def _trust_step(solve: Callable[[float], StepResult], usable: Callable[[StepResult, float], str | None],
                 plant: Plant, xi: np.ndarray, d: np.ndarray, better: Callable[[Linearization], bool],
-                w: float, certify: Certifier | None, retries: int = 4) -> _Trial | str:
+                w: float, certify: Certifier | None, retries: int = 4) -> _Trial | _NoStep:
     """Solve the step with weight ``w``; when the step is unusable or no fraction of it is
     ``better`` for the real model, re-solve with w/10 (a smaller w is a shorter step: a
     trust region), up to ``retries`` times. Returns the accepted trial or why there is none."""
-    why = "no fraction of the BMI step improves the real model"
+    why = None
     for k in range(retries + 1):
         step = solve(w)
         bad = usable(step, w)
@@ -139,7 +147,7 @@ def _trust_step(solve: Callable[[float], StepResult], usable: Callable[[StepResu
                 return _Trial(*found, step, w, k, cert)
         why = bad or why
         w /= 10
-    return why
+    return _NoStep(why)
 
 
 def _next_w(w: float, scale: float, w_max: float) -> float:
@@ -180,8 +188,8 @@ def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "re
 
         trial = _trust_step(lambda wk, ln=scaled: solver.solve(ln, w=wk), usable, plant, xi, d,
                             lambda ln, r=rho0: spectral_radius(ln.A) < r, w_now, certify)
-        if isinstance(trial, str):
-            reason = trial.replace("improves the real model", "decreases the real spectral radius")
+        if isinstance(trial, _NoStep):
+            reason = trial.reason or "no fraction of the BMI step decreases the real spectral radius"
             break
         xi, lin = trial.xi, trial.lin
         rec = _accept(records, trial, t0, on_iteration)
@@ -234,9 +242,9 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
 
         trial = _trust_step(lambda wk, ln=scaled: solver.solve(ln, w=wk), usable, plant, xi, d,
                             better, w_now, certify)
-        if isinstance(trial, str):
-            if trial.startswith("H2 step failed"):
-                status, reason = "not_converged", trial
+        if isinstance(trial, _NoStep):
+            if trial.reason:
+                status, reason = "not_converged", trial.reason
                 break
             reason = "no fraction of the H2 step decreases the real H2 norm; kept the last design"
             if not records:

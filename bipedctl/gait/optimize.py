@@ -314,12 +314,35 @@ def _landing(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str,
     return row
 
 
-def _yaw_index(model: RobotModel) -> int | None:
-    """Index in q of a heading rotation (about the vertical, first base rotation), if any."""
+def _heading_closure(model: RobotModel) -> tuple[int, int] | None:
+    """(heading coordinate, actuator) for :func:`refine_orbit`'s heading unknown: the first
+    base rotation if it is about the vertical, and the left step's swing hip (pitch)."""
     rot = model.spec.base.rotation
-    if rot and np.allclose(rot[0].axis, (0, 0, 1)):
-        return model.coordinates.index(rot[0].name)
+    if rot and np.allclose(rot[0].axis, (0, 0, 1)) and "right_hip_pitch" in model.actuators:
+        return model.coordinates.index(rot[0].name), model.actuators.index("right_hip_pitch")
     return None
+
+
+def _steps_of(tr: _Transcription, steps: list[_StepVars], w: np.ndarray, n: int, N: int) -> list[StepSolution]:
+    """The NLP point ``w`` as one StepSolution per step (on the NLP's coarse grid)."""
+    out = []
+    for st in steps:
+        X = tr.value(w, st.X)
+        out.append(StepSolution(st.stance, X, float(tr.value(w, st.T)[0, 0]), tr.value(w, st.alpha),
+                                st.c, (float(st.c @ X[:n, 0]), float(st.c @ X[:n, N]))))
+    return out
+
+
+def _secant_step(offset: np.ndarray, targets: np.ndarray, got: np.ndarray, last) -> np.ndarray:
+    """Target change for the next damped re-solve: a re-solve moves ``got`` by a fraction g
+    of the target change (g from the last pair, per target); dividing by g turns the linear
+    ×(1−g) convergence into a secant step. Without a usable g, the plain offset."""
+    if last is None:
+        return offset.copy()
+    dt, dg = targets - last[0], got - last[1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gain = np.where(np.abs(dt) > 0, dg / dt, 1.0)
+    return np.where((gain > 0.2) & (gain < 2.0), offset / gain, offset)
 
 
 def _mirrored(model: RobotModel, values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -365,7 +388,7 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
     T0 = spec.step_duration or spec.length / spec.speed
     Xg = _initial_guess(model, spec, N, T0)
     stances = ("R",) if spec.symmetric else ("R", "L")
-    yaw = None if spec.symmetric else _yaw_index(model)
+    heading = None if spec.symmetric else _heading_closure(model)
     tr = _Transcription()
     # parameters: objective blend, then per step (length, duration)
     targets = cs.MX.sym("targets", 2 * len(stances))
@@ -455,11 +478,7 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
     corrections = 0 if spec.substeps == 1 else 4 if spec.symmetric else 8
     for correction in range(corrections + 1):
         wk = np.array(sol["x"]).ravel() if predictor is None else predictor(targets_now)
-        result = []
-        for st in steps:
-            X = tr.value(wk, st.X)
-            result.append(StepSolution(st.stance, X, float(tr.value(wk, st.T)[0, 0]), tr.value(wk, st.alpha),
-                                       st.c, (float(st.c @ X[:n, 0]), float(st.c @ X[:n, N]))))
+        result = _steps_of(tr, steps, wk, n, N)
         resid = 0.0
         if spec.substeps == 1 or not ok:
             break
@@ -467,14 +486,13 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
         if fine is not None:  # the last refined orbit is the closer start for Newton
             result = [dataclasses.replace(r, nodes=f.nodes[:, :: spec.substeps], T=f.T)
                       for r, f in zip(result, fine, strict=True)]
-        heading = (yaw, model.actuators.index("right_hip_pitch")) \
-            if yaw is not None and "right_hip_pitch" in model.actuators else None  # the left step's swing hip
         fine, heading_torque, resid = refine_orbit(model, result, spec.substeps, S if spec.symmetric else None,
                                                    heading)
         got = np.array([x for f in fine for x in (_step_length(model, f), f.T)])
         if log:
             log(f"orbit refined to {fine[0].nodes.shape[1] - 1} RK4 steps per phase: fixed-point residual "
-                f"{resid:.1e}, steps " + ", ".join(f"{_step_length(model, f):.5f} m in {f.T:.5f} s" for f in fine)
+                f"{resid:.1e}, steps " + ", ".join(f"{got[2 * i]:.5f} m in {got[2 * i + 1]:.5f} s"
+                                                   for i in range(len(fine)))
                 + (f", heading torque {heading_torque:.1e} N m" if heading else "")
                 + f" ({time.perf_counter() - t0:.1f} s)")
         result = fine
@@ -485,14 +503,7 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
         # the goal by that offset. Symmetric gait: move its optimum by first-order sensitivity
         # (no re-solve). Free gait: its NLP is too flat in the asymmetric directions for that
         # (the predicted torques diverged), so re-solve it warm.
-        step = offset.copy()
-        if not spec.symmetric and last is not None:
-            # secant per target: a damped re-solve moves `got` by a fraction g of the target
-            # change; dividing by g turns the linear ×(1−g) convergence into a secant step
-            dt, dg = targets_now - last[0], got - last[1]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                gain = np.where(np.abs(dt) > 0, dg / dt, 1.0)
-            step = np.where((gain > 0.2) & (gain < 2.0), offset / gain, offset)
+        step = offset.copy() if spec.symmetric else _secant_step(offset, targets_now, got, last)
         last = (targets_now.copy(), got.copy())
         targets_now = targets_now + step
         if not spec.symmetric:
@@ -589,11 +600,11 @@ def refine_orbit(model: RobotModel, steps: list[StepSolution], substeps: int, mi
         zs.append(Z)
         trajs.append(traj)
         parts.append((st.stance, Xz, N))
+    M = cs.DM(mirror) if mirror is not None else cs.DM.eye(n)  # periodic through the mirror or directly
     for i, (s, Xz, N) in enumerate(parts):
         qN, vN = Xz[:n, N], Xz[n:, N]
         qd_plus = model[f"impact_{s}{OTHER[s]}"](qN, vN)[0]
         nxt = parts[(i + 1) % len(parts)][1]
-        M = cs.DM(mirror) if mirror is not None else cs.DM.eye(n)
         res += [M @ qN - nxt[:n, 0], M @ qd_plus - nxt[n:, 0]]
         res.append(model[f"feet_{s}"](qN, vN)[1 if s == "R" else 0][2])
     if heading:
