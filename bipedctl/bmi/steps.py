@@ -30,6 +30,7 @@ import casadi as cs
 import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 
+from bipedctl.bmi.derivatives import Layout, LyapunovDerivatives, StepData, nlp_derivatives
 from bipedctl.bmi.linear import Linearization, spectral_radius
 
 
@@ -121,7 +122,11 @@ class ExpStepSolver:
         f = -wp * mu + eta + delta * cs.trace(W)
         x = cs.vertcat(dxi, mu, eta, lP, lR)
         nlp = {"x": x, "p": cs.vertcat(vecA, cs.vec(dA), wp, delta), "f": f, "g": g}
-        self._solver = cs.nlpsol("exp_step", "ipopt", nlp, {**_IPOPT, "ipopt.max_iter": max_iter})
+        self.derivatives = LyapunovDerivatives(Layout(n, p, True, True, True, 1.0),
+                                               self._parse, eps)
+        self._callbacks = nlp_derivatives(nlp, self.derivatives)  # kept alive with the solver
+        self._solver = cs.nlpsol("exp_step", "ipopt", nlp,
+                                 {**_IPOPT, "ipopt.max_iter": max_iter, **self._callbacks})
         lbx = -np.inf * np.ones(x.shape[0])
         ubx = np.inf * np.ones(x.shape[0])
         lbx[p] = mu_min if mode == "paper" else -np.inf
@@ -132,6 +137,11 @@ class ExpStepSolver:
         self._lbx, self._ubx = lbx, ubx
         self._lbg = np.zeros(m + 1)
         self._ubg = np.concatenate([np.zeros(m), [np.inf]])
+
+    def _parse(self, params: np.ndarray) -> StepData:
+        n, p = self.n, self.p
+        A, dA = _unstack(params, n, n, p)
+        return StepData(A, dA, None, None, params[-1] * np.eye(n), 0.0)
 
     def _warm_start(self, lin: Linearization, dxi0: np.ndarray) -> np.ndarray:
         """A consistent feasible point: W from a Lyapunov solution for Â(Δξ⁰)/s."""
@@ -175,6 +185,14 @@ def _stack_F(dA: np.ndarray) -> np.ndarray:
     return np.stack([d.ravel(order="F") for d in dA], axis=1).ravel(order="F")
 
 
+def _unstack(params: np.ndarray, r: int, c: int, p: int, start: int = 0):
+    """The inverse of (vec A, _stack_F(dA)) read from ``params`` at ``start``: A (r, c), dA (p, r, c)."""
+    k = r * c
+    A = params[start:start + k].reshape(c, r).T
+    dA = params[start + k:start + k + k * p].reshape(p, c, r).transpose(0, 2, 1)
+    return A, dA
+
+
 class H2StepSolver:
     """The H2 BMI step (32)-(36) for fixed (n, p, nd, nc): min wµ + η, with
     µ = trace(CPCᵀ) bounding ‖T_dc‖²_H2 of the linearized model after the step.
@@ -214,15 +232,24 @@ class H2StepSolver:
         wp = cs.SX.sym("w")  # w·σ²: the problem is solved with B/σ so that µ starts near 1
         nlp = {"x": x, "p": cs.vertcat(vecA, cs.vec(dA), vecB, cs.vec(dB), cs.vec(Cm), wp),
                "f": wp * mu + cs.dot(dxi, dxi), "g": _lower_entries(lyap, n)}
+        deriv = LyapunovDerivatives(Layout(n, p, False, False, slack, 0.0), self._parse, self.eps)
+        callbacks = nlp_derivatives(nlp, deriv)
         solver = cs.nlpsol(f"h2_step_{'slack' if slack else 'eq'}", "ipopt", nlp,
-                           {**_IPOPT, "ipopt.max_iter": self.max_iter})
+                           {**_IPOPT, "ipopt.max_iter": self.max_iter, **callbacks})
         lbx = -np.inf * np.ones(x.shape[0])
         for k in _diag_positions(n):
             lbx[p + k] = 0.0
             if slack:
                 lbx[p + m + k] = 0.0
-        self._forms[slack] = (solver, lbx, cs.Function("mu", [x, Cm], [mu]))
+        self._forms[slack] = (solver, lbx, cs.Function("mu", [x, Cm], [mu]), deriv, callbacks)
         return self._forms[slack]
+
+    def _parse(self, params: np.ndarray) -> StepData:
+        n, p, nd, nc = self.n, self.p, self.nd, self.nc
+        A, dA = _unstack(params, n, n, p)
+        B, dB = _unstack(params, n, nd, p, n * n * (p + 1))
+        C = params[-1 - nc * n:-1].reshape(n, nc).T
+        return StepData(A, dA, B, dB, params[-1] * C.T @ C, 2.0)
 
     def solve(self, lin: Linearization, dxi0: np.ndarray | None = None, w: float | None = None) -> StepResult:
         """The step at ``lin`` with weight ``w`` (default: the solver's own)."""
@@ -239,7 +266,7 @@ class H2StepSolver:
         return dataclasses.replace(res, seconds=time.perf_counter() - t0)
 
     def _attempt(self, slack: bool, lin: Linearization, dxi0: np.ndarray, w: float) -> StepResult:
-        solver, lbx, mu_fn = self._form(slack)
+        solver, lbx, mu_fn = self._form(slack)[:3]
         n, p = self.n, self.p
         A0, B0 = lin.A_hat(dxi0), lin.B_hat(dxi0)
         # scale: with B/σ, σ² = the H2² of the start, P and µ are O(1) (µ = σ² µ̃, w̃ = w σ²)
