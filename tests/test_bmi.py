@@ -46,9 +46,11 @@ def test_lemma1_at_the_step_optimum(exp_solver, seed, rho):
     assert np.sqrt(1 - step.mu) == pytest.approx(spectral_radius(lin.A_hat(step.dxi)), rel=2e-3)
     assert np.sqrt(1 - step.mu) >= spectral_radius(lin.A_hat(step.dxi)) - 1e-9
     assert step.eta == pytest.approx(step.dxi @ step.dxi, rel=1e-4, abs=1e-9)
-    # the certificate is a real one: (1-µ)W - ÂWÂᵀ ⪰ 0 and W ⪰ I
+    # the certificate is a real one: (1-µ)W - ÂWÂᵀ ⪰ 0 (to the solver's tolerance on the
+    # equations' scale, ‖W‖) and W ⪰ I
     Ah = lin.A_hat(step.dxi)
-    assert np.linalg.eigvalsh((1 - step.mu) * step.W - Ah @ step.W @ Ah.T)[0] > -1e-7
+    lyap = (1 - step.mu) * step.W - Ah @ step.W @ Ah.T
+    assert np.linalg.eigvalsh(lyap)[0] > -1e-7 * np.linalg.norm(step.W, 2)
     assert np.linalg.eigvalsh(step.W)[0] >= 1 - 1e-9
     # the step improves the true step objective over Δξ = 0
     assert step.objective < -0.1 * (1 - spectral_radius(lin.A) ** 2)

@@ -91,6 +91,9 @@ class StepResult:
 _IPOPT = {
     "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
     "ipopt.tol": 1e-8, "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_iter": 10,
+    # MUMPS' permuting scaling costs ~30% of each KKT solve on these nearly dense systems
+    # (3D step: 18.7 -> 12.3 ms per iteration) and did not change the success rates
+    "ipopt.mumps_permuting_scaling": 0,
 }
 
 
@@ -118,10 +121,14 @@ class ExpStepSolver:
         W = cs.SX.eye(n) + P @ P.T
         lyap = (1 - mu) * W - A_hat @ W @ A_hat.T - eps * cs.SX.eye(n) - R @ R.T
         g = cs.vertcat(_lower_entries(lyap, n), eta - cs.dot(dxi, dxi))
-        wp, delta = cs.SX.sym("w"), cs.SX.sym("delta")  # parameters: w changes without a rebuild
-        f = -wp * mu + eta + delta * cs.trace(W)
+        # parameters, so that w changes without a rebuild: 1/w and δ/w. The objective is
+        # solved divided by w (−µ + η/w + (δ/w)·trace W): with −wµ + η + δ·trace W and a
+        # small w Ipopt's barrier terms outweigh the objective for hundreds of iterations
+        # (3D, w = 1.6e-3: it ended at ρ(Â) 9.2 from ρ 1.21)
+        winv, delta = cs.SX.sym("winv"), cs.SX.sym("delta_over_w")
+        f = -mu + winv * eta + delta * cs.trace(W)
         x = cs.vertcat(dxi, mu, eta, lP, lR)
-        nlp = {"x": x, "p": cs.vertcat(vecA, cs.vec(dA), wp, delta), "f": f, "g": g}
+        nlp = {"x": x, "p": cs.vertcat(vecA, cs.vec(dA), winv, delta), "f": f, "g": g}
         self.derivatives = LyapunovDerivatives(Layout(n, p, True, True, True, 1.0),
                                                self._parse, eps)
         self._callbacks = nlp_derivatives(nlp, self.derivatives)  # kept alive with the solver
@@ -162,7 +169,7 @@ class ExpStepSolver:
         w = self.w if w is None else w
         delta = 1e-5 * w if self.regularization is None else self.regularization
         t0 = time.perf_counter()
-        params = np.concatenate([lin.A.ravel(order="F"), _stack_F(lin.dA), [w, delta]])
+        params = np.concatenate([lin.A.ravel(order="F"), _stack_F(lin.dA), [1 / w, delta / w]])
         sol = self._solver(x0=self._warm_start(lin, dxi0), p=params, lbx=self._lbx,
                            ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
         stats = self._solver.stats()
@@ -229,9 +236,11 @@ class H2StepSolver:
             lyap = lyap - R @ R.T
         mu = cs.trace(Cm @ P @ Cm.T)
         x = cs.vertcat(dxi, lL, lR)
-        wp = cs.SX.sym("w")  # w·σ²: the problem is solved with B/σ so that µ starts near 1
-        nlp = {"x": x, "p": cs.vertcat(vecA, cs.vec(dA), vecB, cs.vec(dB), cs.vec(Cm), wp),
-               "f": wp * mu + cs.dot(dxi, dxi), "g": _lower_entries(lyap, n)}
+        # the parameter is 1/(w·σ²): the problem is solved with B/σ so that µ starts near 1,
+        # and divided by w·σ² for the reason given in ExpStepSolver
+        winv = cs.SX.sym("winv")
+        nlp = {"x": x, "p": cs.vertcat(vecA, cs.vec(dA), vecB, cs.vec(dB), cs.vec(Cm), winv),
+               "f": mu + winv * cs.dot(dxi, dxi), "g": _lower_entries(lyap, n)}
         deriv = LyapunovDerivatives(Layout(n, p, False, False, slack, 0.0), self._parse, self.eps)
         callbacks = nlp_derivatives(nlp, deriv)
         solver = cs.nlpsol(f"h2_step_{'slack' if slack else 'eq'}", "ipopt", nlp,
@@ -249,7 +258,7 @@ class H2StepSolver:
         A, dA = _unstack(params, n, n, p)
         B, dB = _unstack(params, n, nd, p, n * n * (p + 1))
         C = params[-1 - nc * n:-1].reshape(n, nc).T
-        return StepData(A, dA, B, dB, params[-1] * C.T @ C, 2.0)
+        return StepData(A, dA, B, dB, C.T @ C, 2.0 * params[-1])
 
     def solve(self, lin: Linearization, dxi0: np.ndarray | None = None, w: float | None = None) -> StepResult:
         """The step at ``lin`` with weight ``w`` (default: the solver's own)."""
@@ -277,7 +286,7 @@ class H2StepSolver:
         x0 = [dxi0, _lower_vec(_chol(P0))] + ([_lower_vec(np.sqrt(q) * np.eye(n))] if slack else [])
         params = np.concatenate([lin.A.ravel(order="F"), _stack_F(lin.dA),
                                  lin.B.ravel(order="F") / sigma, _stack_F(lin.dB) / sigma,
-                                 lin.C.ravel(order="F"), [w * sigma**2]])
+                                 lin.C.ravel(order="F"), [1 / (w * sigma**2)]])
         sol = solver(x0=np.concatenate(x0), p=params, lbx=lbx, lbg=0, ubg=0)
         stats = solver.stats()
         x = np.array(sol["x"]).ravel()
