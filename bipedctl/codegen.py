@@ -14,6 +14,7 @@ import tempfile
 from pathlib import Path
 
 import casadi as cs
+import numpy as np
 
 
 def cache_dir() -> Path:
@@ -39,3 +40,24 @@ def compiled(f: cs.Function, flags: tuple[str, ...] = ("-O1",)) -> cs.Function:
                            check=True, capture_output=True)
             os.replace(out, lib)  # atomic: a concurrent run sees a whole library or none
     return cs.external(name, str(lib))
+
+
+class Buffered:
+    """``f`` called through CasADi's copy-free buffer interface: for a hot loop, where a
+    plain ``f(x)`` spends ~35 µs per call building and reading DM objects (0.5 µs here).
+    Dense inputs and outputs only; ``__call__`` returns fresh arrays."""
+
+    def __init__(self, f: cs.Function) -> None:
+        self._buf, self._eval = f.buffer()
+        self._args = [np.zeros(f.nnz_in(i)) for i in range(f.n_in())]
+        self._res = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
+        for i, a in enumerate(self._args):
+            self._buf.set_arg(i, memoryview(a))
+        for i, r in enumerate(self._res):
+            self._buf.set_res(i, memoryview(r))
+
+    def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
+        for dst, src in zip(self._args, args, strict=True):
+            dst[:] = src
+        self._eval()
+        return [r.copy() for r in self._res]

@@ -15,7 +15,7 @@ import casadi as cs
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from bipedctl.codegen import compiled
+from bipedctl.codegen import Buffered, compiled
 from bipedctl.control.layout import ControllerLayout
 from bipedctl.gait.orbit import Orbit
 from bipedctl.model.kinematics import AXIS_INDEX
@@ -67,12 +67,13 @@ class RigidSimulator:
         self.v_star = self._vcom("R", self.x_star)
         self.T = orbit.T
         self._dyn = {}
-        for s in ("R", "L"):  # one call: closed-loop q̈ and the ground reaction force
+        for s in ("R", "L"):  # one call: closed-loop q̈, ground reaction force, swing foot height
             x = cs.MX.sym("x", 2 * model.n)
             q, v = x[: model.n], x[model.n:]
             qdd = model[f"forward_dynamics_{s}"](q, v, self.laws[s].fn(x))
-            dyn = cs.Function(f"dyn_{s}", [x], [qdd, model[f"grf_{s}"](q, v, qdd)])
-            self._dyn[s] = compiled(dyn) if compile else dyn
+            swing_z = model[f"feet_{s}"](q, v)[1 if s == "R" else 0][2]
+            dyn = cs.Function(f"dyn_{s}", [x], [qdd, model[f"grf_{s}"](q, v, qdd), swing_z])
+            self._dyn[s] = Buffered(compiled(dyn) if compile else dyn)
 
     def _vcom(self, s, x):
         n = self.model.n
@@ -80,24 +81,21 @@ class RigidSimulator:
 
     def _phase(self, s: str, x0: np.ndarray):
         m, n = self.model, self.model.n
-        dyn, feet = self._dyn[s], m[f"feet_{s}"]
-        swing = 1 if s == "R" else 0
-
+        dyn = self._dyn[s]
         memo = {}
 
         def accel_force(x):  # the events ask for the same points the integrator visited
             key = x.tobytes()
             if key not in memo:
                 memo.clear()
-                qdd, F = dyn(x)
-                memo[key] = (np.array(qdd).ravel(), np.array(F).ravel())
+                memo[key] = dyn(x)
             return memo[key]
 
         def rhs(_t, x):
             return np.concatenate([x[n:], accel_force(x)[0]])
 
         def guard(_t, x):
-            return float(feet(x[:n], x[n:])[swing][2])
+            return float(accel_force(x)[2][0])
 
         def lift(_t, x):
             return float(accel_force(x)[1][2])
