@@ -211,3 +211,27 @@ def test_trust_step_retries_with_a_tenth_of_w():
     assert trial.xi[0] == pytest.approx(0.03125)
     why = _trust_step(solve, lambda s, w: None, plant, np.zeros(1), np.ones(1), lambda ln: False, 5.0, None)
     assert trial.__class__ is not why.__class__ and why.reason is None  # usable steps, none helped
+
+
+def test_trust_step_tries_a_step_the_linear_model_rejects_on_the_real_model():
+    """A step Ipopt left short of improving the linearized model is still backtracked on the
+    real model, and accepted when a fraction helps; a non-finite step is never tried."""
+    from bipedctl.bmi.iterate import _NoStep, _trust_step
+    from bipedctl.bmi.steps import StepResult
+
+    plant = MatrixPlant(np.zeros((1, 1)), np.ones((1, 1, 1)), np.ones((1, 1)), np.zeros((1, 1, 1)),
+                        np.ones((1, 1)), np.array([0]))
+
+    def solve(value):
+        return StepResult(np.array([value]), 0.0, value**2, np.eye(1), "Maximum_Iterations_Exceeded",
+                          False, 300, 0.0, 0.0, 1.0)
+
+    def rejected(s, w):
+        return "no improvement of the linearized model"
+
+    trial = _trust_step(solve, rejected, plant, np.zeros(1), np.ones(1),
+                        lambda ln: abs(ln.A[0, 0]) <= 0.05, 0.1, None)
+    assert not isinstance(trial, _NoStep) and trial.retries == 0 and trial.scale == 0.5
+    nan = _trust_step(lambda w: solve(np.nan), rejected, plant, np.zeros(1), np.ones(1),
+                      lambda ln: True, 0.1, None)
+    assert isinstance(nan, _NoStep) and nan.reason == "no improvement of the linearized model"

@@ -133,8 +133,9 @@ class _NoStep:
 def _trust_step(solve: Callable[[float], StepResult], usable: Callable[[StepResult, float], str | None],
                 plant: Plant, xi: np.ndarray, d: np.ndarray, better: Callable[[Linearization], bool],
                 w: float, certify: Certifier | None, retries: int = 4) -> _Trial | _NoStep:
-    """Solve the step with weight ``w``; when the step is unusable or no fraction of it is
-    ``better`` for the real model, re-solve with w/10 (a smaller w is a shorter step: a
+    """Solve the step with weight ``w`` and accept the first fraction of it that is ``better``
+    for the real model (any finite step is tried, also one ``usable`` rejects: the reason is
+    kept for the report); when none is, re-solve with w/10 (a smaller w is a shorter step: a
     trust region), up to ``retries`` times. Returns the accepted trial or why there is none."""
     why = None
     for k in range(retries + 1):
