@@ -14,6 +14,11 @@ diag(L) ≥ 0, in its Schur-reduced form:
   7/10 solved, 2–21 s; equality form: 9/10, 0.5–2 s on n = 17, p = 78). The slack form
   stays as the fallback for starts where the equality form stalls.
 
+Both NLPs get their exact Jacobian and Hessian from :mod:`bipedctl.bmi.derivatives`
+(dense matrix products instead of the SX graph: a 3D step went from 15 s to 5 s and the
+build from 8.6 s to 0.4 s), and both are solved divided by their weight w (see
+ExpStepSolver), which took the random H2 steps from 9/10 solved in 4.7 s to 10/10 in 0.85 s.
+
 Why δ·trace(W): where the critical eigenvalues of Â coalesce they are typically
 defective and the W that certifies them grows without bound, so the unregularized NLP
 never reports success although Δξ has settled. A small trace penalty makes W unique and
@@ -25,6 +30,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import casadi as cs
 import numpy as np
@@ -200,6 +206,16 @@ def _unstack(params: np.ndarray, r: int, c: int, p: int, start: int = 0):
     return A, dA
 
 
+class _H2Form(NamedTuple):
+    """One built form of the H2 step NLP."""
+
+    solver: cs.Function
+    lbx: np.ndarray
+    mu: cs.Function  # (x, C) ↦ µ = trace(C P Cᵀ)
+    derivatives: LyapunovDerivatives
+    callbacks: dict  # nlpsol's jac_g / hess_lag, referenced for the solver's lifetime
+
+
 class H2StepSolver:
     """The H2 BMI step (32)-(36) for fixed (n, p, nd, nc): min wµ + η, with
     µ = trace(CPCᵀ) bounding ‖T_dc‖²_H2 of the linearized model after the step.
@@ -215,10 +231,10 @@ class H2StepSolver:
         self.n, self.p, self.nd, self.nc, self.w, self.eps = n, p, nd, nc, w, eps
         self.max_iter = max_iter
         self._m = n * (n + 1) // 2
-        self._forms: dict[bool, tuple] = {}
+        self._forms: dict[bool, _H2Form] = {}
         self._form(slack=False)
 
-    def _form(self, slack: bool) -> tuple:
+    def _form(self, slack: bool) -> _H2Form:
         if slack in self._forms:
             return self._forms[slack]
         n, p, nd, nc, m = self.n, self.p, self.nd, self.nc, self._m
@@ -250,7 +266,7 @@ class H2StepSolver:
             lbx[p + k] = 0.0
             if slack:
                 lbx[p + m + k] = 0.0
-        self._forms[slack] = (solver, lbx, cs.Function("mu", [x, Cm], [mu]), deriv, callbacks)
+        self._forms[slack] = _H2Form(solver, lbx, cs.Function("mu", [x, Cm], [mu]), deriv, callbacks)
         return self._forms[slack]
 
     def _parse(self, params: np.ndarray) -> StepData:
