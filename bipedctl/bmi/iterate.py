@@ -156,8 +156,10 @@ def _trust_step(solve: Callable[[float], StepResult], usable: Callable[[StepResu
 
 def _next_w(w: float, scale: float, w_max: float) -> float:
     """Trust-region update: widen after a full step (up to the user's w), shrink by the
-    accepted fraction after a partial one."""
-    return min(2 * w, w_max) if scale == 1.0 else w * scale
+    accepted fraction after a partial one, by at most 4×: Ipopt solves small-w steps
+    badly, and shrinking by a 1/32 fraction sent w to 1e-5 within a few iterations
+    (prosthesis-only 3D with roll feedback, stalled at ρ 2.9)."""
+    return min(2 * w, w_max) if scale == 1.0 else w * max(scale, 0.25)
 
 
 def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "relaxed",
@@ -190,8 +192,11 @@ def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "re
                 return f"BMI step failed ({step.solver_status}): no improvement of the linearized model"
             return None
 
-        trial = _trust_step(lambda wk, ln=scaled: solver.solve(ln, w=wk), usable, plant, xi, d,
-                            lambda ln, r=rho0: spectral_radius(ln.A) < r, w_now, certify)
+        # a retry (wk < w_now) also scales δ to the certificate, see ExpStepSolver.solve
+        trial = _trust_step(lambda wk, ln=scaled, w0=w_now: solver.solve(
+                                ln, w=wk, scaled_regularization=wk < w0),
+                            usable, plant, xi, d, lambda ln, r=rho0: spectral_radius(ln.A) < r, w_now,
+                            certify)
         if isinstance(trial, _NoStep):
             reason = trial.reason or "no fraction of the BMI step decreases the real spectral radius"
             break

@@ -156,28 +156,38 @@ class ExpStepSolver:
         A, dA = _unstack(params, n, n, p)
         return StepData(A, dA, None, None, params[-1] * np.eye(n), 0.0)
 
-    def _warm_start(self, lin: Linearization, dxi0: np.ndarray) -> np.ndarray:
-        """A consistent feasible point: W from a Lyapunov solution for Â(Δξ⁰)/s."""
+    def _warm_start(self, lin: Linearization, dxi0: np.ndarray) -> tuple[np.ndarray, float]:
+        """A consistent feasible point, W from a Lyapunov solution for Â(Δξ⁰)/s, and trace W."""
         A0 = lin.A_hat(dxi0)
         s = max(1.05 * spectral_radius(A0), 0.05)
         W = solve_discrete_lyapunov(A0 / s, np.eye(self.n))
         W = 2.0 * W / np.linalg.eigvalsh(W)[0]  # W ⪰ 2I so that W − I ≻ 0
         mu = 1 - s**2
         lyap = (1 - mu) * W - A0 @ W @ A0.T - self.eps * np.eye(self.n)
-        return np.concatenate([dxi0, [mu, dxi0 @ dxi0 + 1e-6],
-                               _lower_vec(_chol(W - np.eye(self.n))), _lower_vec(_chol(lyap))])
+        x0 = np.concatenate([dxi0, [mu, dxi0 @ dxi0 + 1e-6],
+                             _lower_vec(_chol(W - np.eye(self.n))), _lower_vec(_chol(lyap))])
+        return x0, float(np.trace(W))
 
-    def solve(self, lin: Linearization, dxi0: np.ndarray | None = None, w: float | None = None) -> StepResult:
-        """The step at ``lin`` with weight ``w`` (default: the solver's own)."""
+    def solve(self, lin: Linearization, dxi0: np.ndarray | None = None, w: float | None = None,
+              scaled_regularization: bool = False) -> StepResult:
+        """The step at ``lin`` with weight ``w`` (default: the solver's own).
+
+        ``scaled_regularization``: δ = 1e-5·w·√(2n / trace W⁰) (W⁰ the warm start's
+        certificate, ⪰ 2I) instead of 1e-5·w. Where the certificate is large a fixed δ
+        outweighs µ (prosthesis-only 3D at ρ 1.156, trace W⁰ ≈ 9e5: every step's optimum had
+        ρ(Â) > ρ and the design stopped), but a smaller δ also makes Ipopt's convergence
+        erratic on well-scaled problems, so the designs use it only to retry a failed step."""
         if (lin.n, lin.p) != (self.n, self.p):
             raise ValueError(f"solver built for (n, p) = {(self.n, self.p)}, got {(lin.n, lin.p)}")
         dxi0 = np.zeros(self.p) if dxi0 is None else dxi0
         w = self.w if w is None else w
-        delta = 1e-5 * w if self.regularization is None else self.regularization
         t0 = time.perf_counter()
+        x0, trace_w0 = self._warm_start(lin, dxi0)
+        delta = 1e-5 * w if self.regularization is None else self.regularization
+        if scaled_regularization:
+            delta *= np.sqrt(2 * self.n / trace_w0)
         params = np.concatenate([lin.A.ravel(order="F"), _stack_F(lin.dA), [1 / w, delta / w]])
-        sol = self._solver(x0=self._warm_start(lin, dxi0), p=params, lbx=self._lbx,
-                           ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
+        sol = self._solver(x0=x0, p=params, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
         stats = self._solver.stats()
         x = np.array(sol["x"]).ravel()
         p = self.p
