@@ -190,7 +190,8 @@ def test_trust_region_shrinks_w_where_the_first_order_model_overshoots():
     assert all(r.w <= 5.0 for r in recs) and recs[0].w == pytest.approx(5.0 / 10 ** recs[0].retries)
     for prev, nxt in zip(recs[:-1], recs[1:], strict=True):
         assert nxt.w == pytest.approx(_next_w(prev.w, prev.step_scale, 5.0) / 10**nxt.retries)
-    assert _next_w(1.0, 1.0, 5.0) == 2.0 and _next_w(4.0, 1.0, 5.0) == 5.0 and _next_w(1.0, 0.25, 5.0) == 0.25 and _next_w(1.0, 1 / 32, 5.0) == 0.25
+    assert _next_w(1.0, 1.0, 5.0) == 2.0 and _next_w(4.0, 1.0, 5.0) == 5.0 and _next_w(1.0, 0.25, 5.0) == 0.25
+    assert _next_w(1.0, 1 / 32, 5.0) == 0.25  # at most 4x smaller
 
 
 def test_trust_step_retries_with_a_tenth_of_w():
