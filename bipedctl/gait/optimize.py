@@ -473,6 +473,7 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
     gval = np.array(sol["g"]).ravel()
     viol = float(np.max(np.maximum(lbg_ - gval, 0) + np.maximum(gval - ubg_, 0)))
     targets_now, predictor, fine, last, heading_torque = goal.copy(), None, None, None, 0.0
+    resolve = False  # symmetric gait whose predictor failed: warm re-solves, as a free gait
     # corrections: the predictor's chord converges in 1–2, the free gait's proximal re-solves
     # (with a secant step) in a few
     corrections = 0 if spec.substeps == 1 else 4 if spec.symmetric else 8
@@ -506,12 +507,17 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
         step = offset.copy() if spec.symmetric else _secant_step(offset, targets_now, got, last)
         last = (targets_now.copy(), got.copy())
         targets_now = targets_now + step
-        if not spec.symmetric:
+        if spec.symmetric and predictor is None and not resolve:
+            try:
+                predictor = OptimumPredictor(solver, sol, params(p_final, targets_now - step),
+                                             lbg_, ubg_, np.array(target_rows))
+            except RuntimeError as err:  # a singular KKT matrix (seen with objective: effort)
+                resolve = True
+                if log:
+                    log(f"first-order optimum predictor unavailable ({err}): re-solving warm instead")
+        if not spec.symmetric or resolve:
             sol, ok = run(p_final, f"{spec.objective}, corrected targets", np.array(sol["x"]).ravel(), targets_now,
                           spec.proximal_weight)
-        elif predictor is None:
-            predictor = OptimumPredictor(solver, sol, params(p_final, targets_now - step),
-                                         lbg_, ubg_, np.array(target_rows))
     return GaitSolution(result, stages_log[-1]["status"], sum(s["iterations"] for s in stages_log),
                         time.perf_counter() - t_start, max(viol, resid), spec.objective, stages_log,
                         tr.values(np.array(sol["x"]).ravel()), heading_torque)
