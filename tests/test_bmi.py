@@ -236,3 +236,24 @@ def test_trust_step_tries_a_step_the_linear_model_rejects_on_the_real_model():
     nan = _trust_step(lambda w: solve(np.nan), rejected, plant, np.zeros(1), np.ones(1),
                       lambda ln: True, 0.1, None)
     assert isinstance(nan, _NoStep) and nan.reason == "no improvement of the linearized model"
+
+
+def test_backtracking_skips_steps_whose_model_blows_up():
+    """A trial point where the real model is not finite (the closed-loop flow diverged) is
+    not accepted and does not crash the design: the next fraction is tried."""
+    from bipedctl.bmi.iterate import _backtrack
+
+    base = MatrixPlant(np.array([[1.2]]), np.ones((1, 1, 1)), np.ones((1, 1)), np.zeros((1, 1, 1)),
+                       np.ones((1, 1)), np.array([0]))
+
+    class BlowsUp:
+        free = base.free
+
+        def __call__(self, xi):
+            lin = base(xi)
+            if abs(xi[0]) > 0.6:
+                return Linearization(np.full_like(lin.A, np.nan), lin.B, lin.C, lin.dA, lin.dB)
+            return lin
+
+    found = _backtrack(BlowsUp(), np.zeros(1), np.array([-1.0]), lambda ln: spectral_radius(ln.A) < 1.2)
+    assert found is not None and found[2] == 0.5 and found[1].A[0, 0] == pytest.approx(0.7)

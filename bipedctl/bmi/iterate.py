@@ -112,12 +112,13 @@ def _scaled(lin: Linearization, scale: np.ndarray) -> Linearization:
 def _backtrack(plant: Plant, xi: np.ndarray, dxi: np.ndarray,
                better: Callable[[Linearization], bool]):
     """Accept a step by the real model: the first of Δξ, Δξ/2, …, Δξ/32 that is ``better``.
-    Far from the optimum the first-order model (25) overshoots."""
+    Far from the optimum the first-order model (25) overshoots; a step so large that the
+    closed-loop flow blows up (a non-finite A or B) is not better."""
     for scale in (1.0, 0.5, 0.25, 0.125, 0.0625, 0.03125):
         trial = xi.copy()
         trial[plant.free] += scale * dxi
         lin = plant(trial)
-        if better(lin):
+        if np.all(np.isfinite(lin.A)) and np.all(np.isfinite(lin.B)) and better(lin):
             return trial, lin, scale
     return None
 
