@@ -257,3 +257,18 @@ def test_backtracking_skips_steps_whose_model_blows_up():
 
     found = _backtrack(BlowsUp(), np.zeros(1), np.array([-1.0]), lambda ln: spectral_radius(ln.A) < 1.2)
     assert found is not None and found[2] == 0.5 and found[1].A[0, 0] == pytest.approx(0.7)
+
+
+def test_design_ends_when_the_trust_region_collapses():
+    """A design resumed with w below W_FLOOR of the user's w stops with that reason instead
+    of solving steps at w ~ 1e-16 (seen on the w = 0.05 3D study: 3.9e-16 by iteration 7)."""
+    import bipedctl.bmi.iterate as it
+
+    plant = MatrixPlant.random(4, 3, rho=1.3, seed=0)
+    last = it.IterationRecord(1, 1.3, [], np.inf, 0, 0, 0, 1.3, 0, "x", 1, 0, 0, w=1e-7)
+    res = it.design_exp(plant, np.zeros(3), w=1.0, max_iter=5, history=[last])
+    assert res.status == "not_converged" and "trust region collapsed" in res.reason
+    assert len(res.iterations) == 1  # no step was solved
+    h2 = it.design_h2(MatrixPlant.random(4, 3, rho=0.8, seed=0), np.zeros(3), w=1.0, max_iter=5,
+                      history=[last])
+    assert "trust region collapsed" in h2.reason and h2.status == "converged"  # keeps the last design

@@ -155,6 +155,14 @@ def _trust_step(solve: Callable[[float], StepResult], usable: Callable[[StepResu
     return _NoStep(why)
 
 
+W_FLOOR = 1e-6  # a trust region below this fraction of the user's w ends the design
+
+
+def _collapsed(w_now: float, w: float) -> str:
+    return (f"trust region collapsed: w = {w_now:.1e} < {W_FLOOR:.0e} × {w:g} (the steps Ipopt "
+            "finds no longer help the real model)")
+
+
 def _next_w(w: float, scale: float, w_max: float) -> float:
     """Trust-region update: widen after a full step (up to the user's w), shrink by the
     accepted fraction after a partial one, by at most 4×: Ipopt solves small-w steps
@@ -184,6 +192,9 @@ def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "re
         status, reason = "converged", "initial design already meets the target"
     w_now = records[-1].w if records and records[-1].w > 0 else w
     while status != "converged" and len(records) < max_iter:
+        if w_now < W_FLOOR * w:
+            reason = _collapsed(w_now, w)
+            break
         t0 = time.perf_counter()
         rho0 = spectral_radius(lin.A)
         scaled = _scaled(lin, d)
@@ -233,6 +244,10 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
     status, reason = "converged", f"{max_iter} iterations done"
     w_now = records[-1].w if records and records[-1].w > 0 else w
     while len(records) < max_iter:
+        if w_now < W_FLOOR * w:
+            reason = _collapsed(w_now, w)
+            status = "converged" if records else "not_converged"
+            break
         if target_h2 is not None and h2_norm(lin.A, lin.B, lin.C) <= target_h2:
             reason = "H2 target met"
             break
