@@ -145,7 +145,7 @@ def _trust_step(solve: Callable[[float], StepResult], usable: Callable[[StepResu
         # the real model decides: a step Ipopt left short of improving the linearized model
         # (at its iteration cap) is still tried, since a fraction of it often helps (3D:
         # without this the design stopped at ρ 0.79 against its target 0.7)
-        if bad is None or np.all(np.isfinite(step.dxi)):
+        if np.all(np.isfinite(step.dxi)):
             found = _backtrack(plant, xi, d * step.dxi, better)
             if found is not None:
                 cert = certify(xi, d * step.dxi, step.mu) if certify else None
