@@ -84,16 +84,20 @@ class StepData:
 Parser = Callable[[np.ndarray], StepData]
 
 
+def lower_indices(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rows and columns of the lower-triangle entries of an n×n matrix, column-major: the
+    order of every Cholesky factor's variables and of the Lyapunov equations in the NLPs."""
+    pairs = [(i, j) for j in range(n) for i in range(j, n)]
+    return np.array([i for i, _ in pairs]), np.array([j for _, j in pairs])
+
+
 class LyapunovDerivatives:
     """jac_g and hess_lag of one step NLP as numpy, for ``nlpsol``'s options of those names."""
 
     def __init__(self, layout: Layout, parse: Parser, eps: float) -> None:
         self.lay, self._parse, self.eps = layout, parse, eps
         self._parsed: tuple[np.ndarray, StepData] | None = None
-        n = layout.n
-        pairs = [(i, j) for j in range(n) for i in range(j, n)]  # column-major lower entries
-        self.I = np.array([i for i, _ in pairs])
-        self.J = np.array([j for _, j in pairs])
+        self.I, self.J = lower_indices(layout.n)
 
     def parse(self, params: np.ndarray) -> StepData:
         """The step data of ``params``, parsed once per solve (Ipopt calls with the same p)."""

@@ -36,12 +36,12 @@ import casadi as cs
 import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 
-from bipedctl.bmi.derivatives import Layout, LyapunovDerivatives, StepData, nlp_derivatives
+from bipedctl.bmi.derivatives import Layout, LyapunovDerivatives, StepData, lower_indices, nlp_derivatives
 from bipedctl.bmi.linear import Linearization, spectral_radius
 
 
 def _tril_index(n: int) -> list[tuple[int, int]]:
-    return [(i, j) for j in range(n) for i in range(j, n)]
+    return list(zip(*(idx.tolist() for idx in lower_indices(n)), strict=True))
 
 
 def _lower(v: cs.SX, n: int) -> cs.SX:
@@ -301,7 +301,8 @@ class H2StepSolver:
         return dataclasses.replace(res, seconds=time.perf_counter() - t0)
 
     def _attempt(self, slack: bool, lin: Linearization, dxi0: np.ndarray, w: float) -> StepResult:
-        solver, lbx, mu_fn = self._form(slack)[:3]
+        form = self._form(slack)
+        solver, lbx, mu_fn = form.solver, form.lbx, form.mu
         n, p = self.n, self.p
         A0, B0 = lin.A_hat(dxi0), lin.B_hat(dxi0)
         # scale: with B/σ, σ² = the H2² of the start, P and µ are O(1) (µ = σ² µ̃, w̃ = w σ²)
