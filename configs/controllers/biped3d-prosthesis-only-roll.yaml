@@ -1,8 +1,9 @@
 # Section VII-E, second scenario: the human's (frozen) hip-roll output also feeds back the
 # torso roll (y_1[0] = torso roll + right hip roll); only the prosthesis's 42 entries are free.
 family: output_pd
-kp: 150.0
-kd: 20.0
+# kp / kd as biped3d.yaml
+kp: 300.0
+kd: 35.0
 subsystems:
   human:
     free: []

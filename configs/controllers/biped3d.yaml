@@ -2,8 +2,11 @@
 # H_2 in R^{3x3}, Ĥ_2 in R^{3x4} (roll and yaw of both thighs): 39 entries per phase,
 # ξ in R^78. Initial ξ⁰: outputs = the actuated joint angles (shape variables).
 family: output_pd
-kp: 150.0
-kd: 20.0
+# kp 300 / kd 35 (was 150 / 20): with ξ designed for each pair on the default gait, 150 / 20
+# fell in 2 of 6 rigid runs under 1e-3 impact disturbances and after 13 steps on compliant
+# ground; 300 / 35 walked all 6 and 100 compliant steps (500 / 45: compliant fell after 10).
+kp: 300.0
+kd: 35.0
 subsystems:
   human: {free: [H]}
   prosthesis: {free: [H, H_hat]}

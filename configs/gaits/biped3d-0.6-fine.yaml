@@ -9,3 +9,4 @@ friction: 0.6
 clearance: 0.04
 intervals: 60
 objective: cmt
+landing_velocity: 0.5  # as the default gait

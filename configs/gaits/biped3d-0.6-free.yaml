@@ -12,4 +12,5 @@ intervals: 20
 substeps: 12
 expand: true
 objective: cmt
+landing_velocity: 0.5  # as the default gait
 symmetric: false
