@@ -15,6 +15,7 @@ from bipedctl.bmi import (
     spectral_radius,
     theorem1_step,
 )
+from bipedctl.bmi.linear import peak_gain
 from bipedctl.bmi.plants import MatrixPlant
 
 
@@ -272,3 +273,17 @@ def test_design_ends_when_the_trust_region_collapses():
     h2 = it.design_h2(MatrixPlant.random(4, 3, rho=0.8, seed=0), np.zeros(3), w=1.0, max_iter=5,
                       history=[last])
     assert "trust region collapsed" in h2.reason and h2.status == "converged"  # keeps the last design
+
+
+def test_peak_gain_is_the_largest_power_norm():
+    """max_k ‖A^k‖ over the horizon: ρ for a symmetric A (at k = 1), the transient hump of a
+    non-normal A with the same spectrum (brute force), never below ρ^k."""
+    rng = np.random.default_rng(0)
+    S = rng.normal(size=(5, 5))
+    A_sym = 0.8 * (S + S.T) / spectral_radius(S + S.T)
+    assert peak_gain(A_sym) == (pytest.approx(0.8), 1)
+    A = np.array([[0.8, 50.0], [0.0, 0.7]])
+    powers = [np.linalg.norm(np.linalg.matrix_power(A, k), 2) for k in range(1, 51)]
+    gain, k = peak_gain(A)
+    assert gain == pytest.approx(max(powers)) and k == 1 + int(np.argmax(powers)) and k > 1
+    assert gain > 10 * spectral_radius(A)

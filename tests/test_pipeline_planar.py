@@ -81,6 +81,8 @@ def test_design_exp_then_h2_through_the_cli(cache, tmp_path):
     assert res.exit_code == 0, res.output
     rho = json.loads((an / "report.json").read_text())["initial"]["spectral_radius"]
     assert rho == pytest.approx(rep["final"]["spectral_radius"], rel=1e-9)
+    gain = json.loads((an / "report.json").read_text())["peak_gain"]
+    assert gain["value"] >= rho ** gain["stride"] and gain["stride"] >= 1
     ctrl = yaml.safe_load((exp_dir / "controller.yaml").read_text())
     assert set(ctrl["subsystems"]) == {"human", "prosthesis"}
 

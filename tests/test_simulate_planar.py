@@ -95,6 +95,10 @@ def test_monte_carlo_runs_every_controller_on_the_same_seeds(cache, tmp_path):
     a, b = mc["controller"]["trials"]
     assert (a["seed"], b["seed"]) == (0, 1) and a["mean_com_velocity_deviation"] != b["mean_com_velocity_deviation"]
     assert 0 <= mc["controller"]["fall_rate"] <= 1 and mc["controller"]["mean_steps"] <= 4
+    assert mc["controller"]["mean_com_velocity_deviation"] == pytest.approx(
+        (a["mean_com_velocity_deviation"] + b["mean_com_velocity_deviation"]) / 2)
+    assert mc["controller"]["max_com_velocity_deviation"] == max(a["max_com_velocity_deviation"],
+                                                                 b["max_com_velocity_deviation"])
 
 
 def test_h2_design_rejects_disturbances_better_than_exp(study, orbit, designed):

@@ -54,3 +54,15 @@ def h2_norm(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> float:
     if spectral_radius(A) >= 1.0:
         return float("inf")
     return float(np.sqrt(max(np.trace(C @ controllability_gramian(A, B) @ C.T), 0.0)))
+
+
+def peak_gain(A: np.ndarray, horizon: int = 50) -> tuple[float, int]:
+    """max_{1≤k≤horizon} ‖A^k‖₂ and its k: how far a perturbation can grow before it decays
+    (transient growth, which ρ(A) < 1 does not bound; it depends on the chart of A)."""
+    best, k_best, P = 0.0, 0, np.eye(A.shape[0])
+    for k in range(1, horizon + 1):
+        P = P @ A
+        g = float(np.linalg.norm(P, 2))
+        if g > best:
+            best, k_best = g, k
+    return best, k_best

@@ -11,6 +11,7 @@ import typer
 from rich.table import Table
 
 from bipedctl.bmi.iterate import Evaluation
+from bipedctl.bmi.linear import peak_gain
 from bipedctl.cli.common import console, handles_bad_input, write_json
 from bipedctl.cli.study import Study
 from bipedctl.poincare import PoincarePlant
@@ -44,15 +45,18 @@ def analyze(study: StudyArg = None,
     t2 = time.perf_counter()
     residual = float(np.abs(plant.stride(orbit.x_star, st.layout.xi0) - orbit.x_star).max())
     ev = Evaluation.of(lin)
+    gain, k_gain = peak_gain(plant.section_jacobian(st.layout.xi0))
     console.print(eigen_table(f"{st.spec.name}: dominant eigenvalues of A(ξ)", ev))
     console.print(f"ρ(A) = {ev.spectral_radius:.5f}, ‖T_dc‖_H2 = {ev.h2_norm:.5g}, "
                   f"fixed-point residual ‖P(x*) − x*‖∞ = {residual:.2e}, "
+                  f"peak gain max_k ‖A^k‖ = {gain:.4g} (k = {k_gain}, state units), "
                   f"A: {lin.A.shape}, {lin.p} free parameters; "
                   f"sensitivities in {t2 - t1:.2f} s")
     out.mkdir(parents=True, exist_ok=True)
     eigenvalue_plot(out / "eigenvalues.png", {"A(ξ)": np.linalg.eigvals(lin.A)})
     write_json(out / "report.json", {
         "study": st.spec.name, "initial": ev.__dict__, "fixed_point_residual": residual,
+        "peak_gain": {"value": gain, "stride": k_gain, "chart": "orthonormal basis of S, state units"},
         "dimension": lin.A.shape[0], "free_parameters": int(lin.p),
         "timings": {"orbit_seconds": t1 - t0, "jacobians_seconds": t2 - t1},
         "provenance": provenance(st.hashes())})

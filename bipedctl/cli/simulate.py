@@ -59,6 +59,15 @@ def _trial(args) -> dict:
             "mean_com_velocity_deviation": float(r.com_velocity_deviation.mean())}
 
 
+def monte_carlo_summary(trials: list[dict]) -> dict:
+    """Fall rate, mean steps and the COM-velocity deviation over all trials (a fallen trial
+    counts with the strides it completed)."""
+    return {"fall_rate": float(np.mean([t["fell"] for t in trials])),
+            "mean_steps": float(np.mean([t["steps"] for t in trials])),
+            "mean_com_velocity_deviation": float(np.mean([t["mean_com_velocity_deviation"] for t in trials])),
+            "max_com_velocity_deviation": float(np.max([t["max_com_velocity_deviation"] for t in trials]))}
+
+
 def summary(st: Study, r: SimulationResult) -> dict:
     names = st.model.coordinates
     out = {"steps_completed": r.steps, "fell": r.fell, "reason": r.reason,
@@ -125,10 +134,10 @@ def simulate(study: StudyArg = None,
             args = [(study, path, model, contact, steps, perturb, disturbance, seed + k) for k in range(trials)]
             with ProcessPoolExecutor(max_workers=2) as pool:
                 mc = list(pool.map(_trial, args))
-            report["monte_carlo"][label] = {"trials": mc, "fall_rate": float(np.mean([t["fell"] for t in mc])),
-                                            "mean_steps": float(np.mean([t["steps"] for t in mc]))}
-            console.print(f"Monte Carlo ({label}): fall rate {report['monte_carlo'][label]['fall_rate']:.2f}, "
-                          f"{report['monte_carlo'][label]['mean_steps']:.1f} steps on average over {trials} trials")
+            mcs = report["monte_carlo"][label] = {"trials": mc} | monte_carlo_summary(mc)
+            console.print(f"Monte Carlo ({label}): fall rate {mcs['fall_rate']:.2f}, {mcs['mean_steps']:.1f} "
+                          f"steps on average over {trials} trials; COM-velocity deviation mean "
+                          f"{mcs['mean_com_velocity_deviation']:.3e}, max {mcs['max_com_velocity_deviation']:.3e}")
     r = results["controller"]
     np.savez(out / "trajectories.npz", samples=r.samples,
              **{f"t_{k}": t for k, t in enumerate(r.times)}, **{f"x_{k}": x for k, x in enumerate(r.states)})

@@ -256,6 +256,11 @@ class PoincarePlant:
         dDP[ph_of == "L"] = DR @ J_LR @ dDL @ J_RL
         return DP, B, dDP, dB
 
+    def section_jacobian(self, xi: np.ndarray) -> np.ndarray:
+        """A = Uᵀ DP U in the orthonormal chart of S (the state's own units, rad and rad/s),
+        before the balancing of ``__call__``."""
+        return self.chart.T @ self.full_jacobians(xi)[0] @ self.chart
+
     def __call__(self, xi: np.ndarray) -> Linearization:
         """In the balanced chart s = D⁻¹Uᵀ(x − x*): D (diagonal, from the initial A) evens
         out positions against velocities, which the Cholesky NLP of a BMI step needs;
