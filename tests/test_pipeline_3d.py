@@ -1,5 +1,6 @@
 """The default 3D study in reduced form: the shipped orbit, invariance, exact sensitivities
-against finite differences on random entries, and one real BMI iteration through the CLI."""
+against finite differences on random entries, and the whole exp design through the CLI
+followed by short rigid and compliant walks."""
 
 import json
 
@@ -58,11 +59,19 @@ def test_invariance_and_sensitivities(setup):
         assert np.abs((Dp - Dm) / 2e-5 - dDP[k]).max() < 1e-5 * np.abs(dDP[k]).max()
 
 
-def test_one_3d_design_iteration_through_the_cli(tmp_path):
+def test_3d_design_walks_on_rigid_and_compliant_ground(tmp_path):
+    """The whole default exp design through the CLI (about 25 s), then its controller walks
+    off the orbit: 20 rigid steps under 1e-3 impact disturbances and 10 compliant steps."""
     out = tmp_path / "exp3d"
-    res = runner.invoke(app, ["design", "exp", "--max-iter", "1", "--out", str(out)])
-    assert res.exit_code in (0, 1), res.output
+    res = runner.invoke(app, ["design", "exp", "--out", str(out)])
+    assert res.exit_code == 0, res.output
     rep = json.loads((out / "report.json").read_text())
-    assert len(rep["iterations"]) == 1
-    assert rep["iterations"][0]["spectral_radius"] < rep["initial"]["spectral_radius"]
-    assert (out / "controller.yaml").is_file()
+    assert rep["status"] == "converged" and rep["final"]["spectral_radius"] < 0.7
+    ctrl = str(out / "controller.yaml")
+    for model, extra in (("rigid", ["--perturb", "0.005", "--disturbance", "0.001", "--steps", "20"]),
+                         ("compliant", ["--perturb", "0", "--steps", "10"])):
+        sim = tmp_path / model
+        res = runner.invoke(app, ["simulate", "--controller", ctrl, "--model", model, *extra, "--out", str(sim)])
+        assert res.exit_code == 0, res.output
+        summary = json.loads((sim / "summary.json").read_text())["controller"]
+        assert not summary["fell"] and summary["steps_completed"] == int(extra[-1])
