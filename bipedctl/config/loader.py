@@ -13,7 +13,8 @@ from bipedctl.config.errors import ConfigError
 
 T = TypeVar("T", bound=BaseModel)
 
-CONFIG_ROOT = Path(__file__).resolve().parents[2] / "configs"
+# bipedctl/configs: a link to the repository's configs/ in a checkout, package data in a wheel
+CONFIG_ROOT = Path(__file__).resolve().parents[1] / "configs"
 
 
 def config_path(kind: str, name: str) -> Path:
