@@ -90,3 +90,13 @@ def test_simulate_cli_compliant(cache, tmp_path, robust_design, study):
                                   "--contact", str(contact), "--out", str(o)])
         assert res.exit_code == 2 and key in res.output and "Traceback" not in res.output
         assert not o.exists()
+
+
+def test_a_collapsing_robot_ends_the_run_with_hip_too_low(study, orbit):
+    """Joints held by a weak spring (kp 1 N m/rad): the robot folds, and the run ends as a
+    fall at the hip-height limit (0.8 × the orbit's lowest hip), not at an integrator failure."""
+    law = posture_law(study.model, orbit.x_star[: study.model.n], 1.0, 0.1)
+    sim = CompliantSimulator(study.model, orbit, study.layout, study.layout.xi0, laws={"R": law, "L": law})
+    r = sim.run(steps=4)
+    assert r.fell and r.reason == "fell: hip too low" and r.steps <= 1  # 1: the touchdown at t = 0
+    assert 0.6 < sim.min_hip_height < 0.8

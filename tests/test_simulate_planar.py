@@ -116,3 +116,16 @@ def test_h2_design_rejects_disturbances_better_than_exp(study, orbit, designed):
         r_exp, r_h2 = (s.run(steps=20, disturbances=d) for s in sims)
         assert not r_exp.fell and not r_h2.fell
         assert r_h2.com_velocity_deviation.mean() < r_exp.com_velocity_deviation.mean()
+
+
+@pytest.mark.parametrize("kwargs, x_scale, reason", [
+    ({"friction": 0.02}, 1.0, "fell: friction cone left"),  # the orbit needs |F_t| / F_n up to ~0.2
+    ({}, -0.5, "fell: trailing foot pushed into the ground after impact"),  # walking backwards
+    ({"min_hip_height": 5.0}, 1.0, "fell: hip too low"),
+])
+def test_falls_end_the_run_cleanly_and_say_why(study, orbit, kwargs, x_scale, reason):
+    n = study.model.n
+    x0 = orbit.x_star.copy()
+    x0[n:] *= x_scale
+    r = RigidSimulator(study.model, orbit, study.layout, study.layout.xi0, **kwargs).run(x0, 5)
+    assert r.fell and r.reason == reason and r.steps == 0

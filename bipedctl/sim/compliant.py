@@ -19,7 +19,7 @@ from bipedctl.control.layout import ControllerLayout
 from bipedctl.gait.orbit import Orbit
 from bipedctl.model.robot import OTHER, RobotModel
 from bipedctl.sim.law import PhaseLaw
-from bipedctl.sim.rigid import SimulationResult
+from bipedctl.sim.rigid import SimulationResult, hip_height_limit
 
 
 def contact_force(c: ContactSpec, p, v, z):
@@ -38,7 +38,7 @@ class CompliantSimulator:
     """The closed loop on compliant ground, N steps, disturbances at the L→R switches."""
 
     def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout, xi: np.ndarray,
-                 contact: ContactSpec | None = None, min_hip_height: float = 0.5,
+                 contact: ContactSpec | None = None, min_hip_height: float | None = None,
                  chunk: float = 0.05, laws: dict[str, cs.Function] | None = None) -> None:
         """``laws`` (stance → u(x)) replaces the designed θ-based laws, e.g. for a drop test."""
         self.model, self.orbit, self.contact = model, orbit, contact or ContactSpec()
@@ -47,7 +47,8 @@ class CompliantSimulator:
         ne = n + nt
         self.n, self.nt, self.ne = n, nt, ne
         self.weight = model.total_mass * model.spec.gravity
-        self.min_hip_height, self.T = min_hip_height, orbit.T
+        self.T = orbit.T
+        self.min_hip_height = hip_height_limit(model, orbit) if min_hip_height is None else min_hip_height
         self.x_star = orbit.x_star
         laws = laws or {s: PhaseLaw(model, orbit, layout, s, xi).fn for s in ("R", "L")}
         X = cs.MX.sym("X", 2 * ne + 4)

@@ -51,18 +51,29 @@ class SimulationResult:
         return float(np.exp(np.polyfit(np.arange(len(d)), np.log(d), 1)[0]))
 
 
+def hip_height_limit(model: RobotModel, orbit: Orbit, fraction: float = 0.8) -> float:
+    """``fraction`` of the lowest hip (base origin) height above the stance foot on the orbit:
+    below it the robot is falling (an absolute limit caught the 3D biped only after its state
+    had blown up)."""
+    nt = model.n_translation
+    heights = [float(model[f"base_{s}"](x[: model.n], x[model.n:])[0][nt - 1])
+               for s in ("R", "L") for x in orbit.phase(s).nodes.T]
+    return fraction * min(heights)
+
+
 class RigidSimulator:
     """Two-phase closed loop, many steps, disturbances on the post-impact velocities."""
 
     def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout, xi: np.ndarray,
-                 friction: float = 0.6, min_hip_height: float = 0.5, rtol: float = 1e-8,
+                 friction: float = 0.6, min_hip_height: float | None = None, rtol: float = 1e-8,
                  compile: bool = False) -> None:
         """``compile`` generates and compiles C for the closed-loop dynamics (about 3 s per
         phase with gcc -O1 the first time, cached after; 4× faster evaluations: worth it
-        for long runs)."""
+        for long runs). ``min_hip_height`` defaults to :func:`hip_height_limit`."""
         self.model, self.orbit, self.friction = model, orbit, friction
         self.laws = {s: PhaseLaw(model, orbit, layout, s, xi) for s in ("R", "L")}
-        self.min_hip_height, self.rtol = min_hip_height, rtol
+        self.rtol = rtol
+        self.min_hip_height = hip_height_limit(model, orbit) if min_hip_height is None else min_hip_height
         self.x_star = orbit.x_star
         self.v_star = self._vcom("R", self.x_star)
         self.T = orbit.T
@@ -109,8 +120,12 @@ class RigidSimulator:
             return float(qe[m.n_translation - 1]) - self.min_hip_height
 
         guard.terminal, guard.direction = True, -1
-        for ev in (lift, slip, low):
+        checks = {"stance foot lifted": lift, "friction cone left": slip, "hip too low": low}
+        for ev in checks.values():
             ev.terminal, ev.direction = True, -1
+        for why, ev in checks.items():  # the events see crossings only, not a start outside
+            if ev(0.0, x0) < 0:
+                return solve_ivp(rhs, (0, 0), x0), "fell: " + why
         # the swing foot starts on the ground: only count the guard after it has lifted
         t_min = 0.2 * self.T
         pre = solve_ivp(rhs, (0, t_min), x0, method="DOP853", rtol=self.rtol, atol=self.rtol,
