@@ -93,10 +93,26 @@ def test_bad_study_inputs(tmp_path):
     res = runner.invoke(app, ["design", "exp", str(bad), "--out", str(tmp_path / "o")])
     assert res.exit_code == 2 and "bogus" in res.output and "Traceback" not in res.output
     assert not (tmp_path / "o").exists()
+    bad.write_text("name: x\nrobot: r.yaml\ngait: g.yaml\ncontroller: c.yaml\noutput: torque\n")
+    res = runner.invoke(app, ["design", "exp", str(bad), "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2 and "output" in res.output and "Traceback" not in res.output
+    assert not (tmp_path / "o").exists()
     gait = tmp_path / "gait.yaml"
     gait.write_text("robot: x.yaml\nspeed: -0.6\nstep_length: 0.4\n")
     res = runner.invoke(app, ["gait", str(gait), "--out", str(tmp_path / "g")])
     assert res.exit_code == 2 and "speed" in res.output and not (tmp_path / "g").exists()
+
+
+def test_state_output_is_the_chart(study, orbit, planar_plant):
+    """output "state": C maps the chart s to x − x* itself, and the COM-velocity C of the
+    same plant is its C_full times that; A and B do not depend on the output."""
+    from bipedctl.poincare import PoincarePlant
+
+    xi = study.layout.xi0
+    com, state = planar_plant(xi), PoincarePlant(study.model, orbit, study.layout, output="state")(xi)
+    np.testing.assert_allclose(state.C.T @ state.C, np.diag(planar_plant._balance ** 2), atol=1e-12)
+    np.testing.assert_allclose(com.C, planar_plant.C_full @ state.C, atol=1e-12)
+    np.testing.assert_allclose(state.A, com.A, atol=0)
 
 
 def test_feedback_is_decentralized(plant, study):

@@ -14,7 +14,6 @@ from bipedctl.bmi.iterate import Evaluation
 from bipedctl.bmi.linear import peak_gain
 from bipedctl.cli.common import console, handles_bad_input, write_json
 from bipedctl.cli.study import Study
-from bipedctl.poincare import PoincarePlant
 from bipedctl.report.meta import provenance
 from bipedctl.report.plots import eigenvalue_plot
 
@@ -40,7 +39,7 @@ def analyze(study: StudyArg = None,
     t0 = time.perf_counter()
     orbit = st.orbit_or_exit()
     t1 = time.perf_counter()
-    plant = PoincarePlant(st.model, orbit, st.layout)
+    plant = st.plant(orbit)
     lin = plant(st.layout.xi0)
     t2 = time.perf_counter()
     residual = float(np.abs(plant.stride(orbit.x_star, st.layout.xi0) - orbit.x_star).max())

@@ -18,7 +18,6 @@ from bipedctl.cli.common import console, handles_bad_input, write_atomic, write_
 from bipedctl.cli.study import Study
 from bipedctl.config.errors import ConfigError
 from bipedctl.control.layout import ControllerLayout
-from bipedctl.poincare import PoincarePlant
 from bipedctl.report.meta import provenance
 from bipedctl.report.plots import eigenvalue_plot
 
@@ -75,7 +74,7 @@ def run_design(kind: str, study: Path | None, out: Path, start: Path | None, ove
     st = Study.open(study, start)
     t0 = time.perf_counter()
     orbit = st.orbit_or_exit()
-    plant = PoincarePlant(st.model, orbit, st.layout)
+    plant = st.plant(orbit)
     xi0, history = st.layout.xi0.copy(), []
     ckpt = out / "checkpoint.json"
     if resume and ckpt.is_file():

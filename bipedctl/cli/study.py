@@ -16,6 +16,7 @@ from bipedctl.gait.orbit import Orbit
 from bipedctl.gait.service import GaitFailed, obtain_orbit
 from bipedctl.model import build_model, load_robot
 from bipedctl.model.robot import RobotModel
+from bipedctl.poincare import PoincarePlant
 
 
 @dataclass
@@ -50,6 +51,10 @@ class Study:
         except GaitFailed as exc:
             console.print(f"[red]gait failed:[/] {exc}")
             raise typer.Exit(1) from None
+
+    def plant(self, orbit: Orbit) -> PoincarePlant:
+        """The return map's linearizations with the study's H2 output."""
+        return PoincarePlant(self.model, orbit, self.layout, output=self.spec.output)
 
     def hashes(self) -> dict[str, str]:
         return {k: spec_hash(p) for k, p in self.paths.items() if p.suffix == ".yaml"}

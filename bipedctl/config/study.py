@@ -36,7 +36,8 @@ class StudySpec(Strict):
     exp: ExpDesign = ExpDesign()
     h2: H2Design = H2Design()
     disturbance_channels: Literal["velocities"] = "velocities"
-    output: Literal["com_velocity"] = "com_velocity"
+    # H2 performance output c = C x: the COM velocity (the paper's) or the whole state
+    output: Literal["com_velocity", "state"] = "com_velocity"
     orbit: str | None = Field(None, description="shipped orbit file (used when its hashes match)")
 
 

@@ -199,12 +199,14 @@ class PoincarePlant:
     """ξ ↦ Linearization(A, B, C, ∂A/∂ξ, ∂B/∂ξ) of P(x, ξ, d) = φ_R(Δ_LR(φ_L(Δ_RL(x))) + d)
     on S_{R→L}, in the chart x = x* + U s of the section (U: orthonormal basis of the
     guard's tangent space at x*, so A is (2n−1)×(2n−1)). d enters the post-impact
-    velocities (``channels``), c = C x is the COM velocity at the section."""
+    velocities (``channels``), c = C x is the COM velocity at the section (``output``
+    "com_velocity") or the whole state x − x* ("state")."""
 
     model: RobotModel
     orbit: Orbit
     layout: ControllerLayout
     channels: np.ndarray | None = None
+    output: str = "com_velocity"  # c = C x: "com_velocity" (the paper's) or "state" (C = I)
 
     def __post_init__(self) -> None:
         m = self.model
@@ -219,9 +221,14 @@ class PoincarePlant:
             self.impact_jac[s] = cs.Function("Dimpact", [x], [xp, cs.jacobian(xp, x)])
         self.x_star = self.orbit.x_star
         self.chart = null_space(self.phases["R"].h_x[None, :])  # (2n, 2n−1)
-        x = cs.MX.sym("x", 2 * n)
-        vcom = m["com_R"](x[:n], x[n:])[1]
-        self.C_full = _np(cs.Function("C", [x], [cs.jacobian(vcom, x)])(self.x_star))
+        if self.output == "state":
+            self.C_full = np.eye(2 * n)
+        elif self.output == "com_velocity":
+            x = cs.MX.sym("x", 2 * n)
+            vcom = m["com_R"](x[:n], x[n:])[1]
+            self.C_full = _np(cs.Function("C", [x], [cs.jacobian(vcom, x)])(self.x_star))
+        else:
+            raise ValueError(f"unknown output {self.output!r}")
 
     def impact(self, stance: str, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         xp, J = self.impact_jac[stance](x)
