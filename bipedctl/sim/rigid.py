@@ -126,22 +126,24 @@ class RigidSimulator:
         for why, ev in checks.items():  # the events see crossings only, not a start outside
             if ev(0.0, x0) < 0:
                 return solve_ivp(rhs, (0, 0), x0), "fell: " + why
+
+        def fall(events: list[np.ndarray]) -> str:  # the reason of the check that fired
+            return "fell: " + next(why for why, e in zip(checks, events, strict=True) if e.size)
+
         # the swing foot starts on the ground: only count the guard after it has lifted
         t_min = 0.2 * self.T
         pre = solve_ivp(rhs, (0, t_min), x0, method="DOP853", rtol=self.rtol, atol=self.rtol,
-                        events=(lift, slip, low), dense_output=False)
+                        events=list(checks.values()), dense_output=False)
         if pre.status == 1:
-            return pre, "fell: " + ("stance foot lifted" if pre.t_events[0].size else
-                                   "friction cone left" if pre.t_events[1].size else "hip too low")
+            return pre, fall(pre.t_events)
         sol = solve_ivp(rhs, (t_min, 3 * self.T), pre.y[:, -1], method="DOP853", rtol=self.rtol,
-                        atol=self.rtol, events=(guard, lift, slip, low))
+                        atol=self.rtol, events=[guard, *checks.values()])
         sol.t = np.concatenate([pre.t, sol.t[1:]])
         sol.y = np.hstack([pre.y, sol.y[:, 1:]])
         if sol.status == 1 and sol.t_events[0].size:
             return sol, None
         if sol.status == 1:
-            return sol, "fell: " + ("stance foot lifted" if sol.t_events[1].size else
-                                   "friction cone left" if sol.t_events[2].size else "hip too low")
+            return sol, fall(sol.t_events[1:])
         return sol, "fell: no impact within the time limit"
 
     def run(self, x0: np.ndarray | None = None, steps: int = 100,
