@@ -113,6 +113,9 @@ def test_state_output_is_the_chart(study, orbit, planar_plant):
     np.testing.assert_allclose(state.C.T @ state.C, np.diag(planar_plant._balance ** 2), atol=1e-12)
     np.testing.assert_allclose(com.C, planar_plant.C_full @ state.C, atol=1e-12)
     np.testing.assert_allclose(state.A, com.A, atol=0)
+    U = planar_plant.chart
+    A_section = U.T @ planar_plant.full_jacobians(xi)[0] @ U
+    np.testing.assert_allclose(planar_plant.in_section_chart(com.A), A_section, atol=1e-12 * np.abs(A_section).max())
 
 
 def test_feedback_is_decentralized(plant, study):

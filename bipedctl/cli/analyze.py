@@ -44,7 +44,7 @@ def analyze(study: StudyArg = None,
     t2 = time.perf_counter()
     residual = float(np.abs(plant.stride(orbit.x_star, st.layout.xi0) - orbit.x_star).max())
     ev = Evaluation.of(lin)
-    gain, k_gain = peak_gain(plant.section_jacobian(st.layout.xi0))
+    gain, k_gain = peak_gain(plant.in_section_chart(lin.A))
     console.print(eigen_table(f"{st.spec.name}: dominant eigenvalues of A(ξ)", ev))
     console.print(f"ρ(A) = {ev.spectral_radius:.5f}, ‖T_dc‖_H2 = {ev.h2_norm:.5g}, "
                   f"fixed-point residual ‖P(x*) − x*‖∞ = {residual:.2e}, "

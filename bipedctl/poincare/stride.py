@@ -263,10 +263,11 @@ class PoincarePlant:
         dDP[ph_of == "L"] = DR @ J_LR @ dDL @ J_RL
         return DP, B, dDP, dB
 
-    def section_jacobian(self, xi: np.ndarray) -> np.ndarray:
-        """A = Uᵀ DP U in the orthonormal chart of S (the state's own units, rad and rad/s),
-        before the balancing of ``__call__``."""
-        return self.chart.T @ self.full_jacobians(xi)[0] @ self.chart
+    def in_section_chart(self, A: np.ndarray) -> np.ndarray:
+        """A of a Linearization from ``__call__`` in the orthonormal chart of S (the state's
+        own units, rad and rad/s): Uᵀ DP U = D A D⁻¹, undoing the balancing."""
+        d = self._balance
+        return d[:, None] * A / d[None, :]
 
     def __call__(self, xi: np.ndarray) -> Linearization:
         """In the balanced chart s = D⁻¹Uᵀ(x − x*): D (diagonal, from the initial A) evens
