@@ -1,4 +1,4 @@
-"""``bipedctl robot show|check|export-urdf``."""
+"""``bipedctl robot show|check|export-urdf|export-mjcf``."""
 
 from __future__ import annotations
 
@@ -9,8 +9,11 @@ import typer
 from rich.table import Table
 
 from bipedctl.cli.common import console, handles_bad_input, write_atomic
+from bipedctl.config.contact import MujocoContactSpec
+from bipedctl.config.loader import load_spec
 from bipedctl.model import build_model, load_robot
 from bipedctl.model.checks import run_checks
+from bipedctl.model.mjcf import to_mjcf
 from bipedctl.model.urdf import to_urdf
 
 app = typer.Typer(help="Inspect, check and export robot specs.", no_args_is_help=True)
@@ -70,4 +73,18 @@ def export_urdf(robot: RobotArg = None,
                     "robot.urdf")) -> None:
     """Write a URDF (load it with a free-flyer root joint)."""
     write_atomic(out, to_urdf(load_robot(robot)))
+    console.print(f"wrote {out}")
+
+
+@app.command("export-mjcf")
+@handles_bad_input
+def export_mjcf(robot: RobotArg = None,
+                contact: Annotated[Path | None, typer.Option(help="MuJoCo contact YAML (foot radius, solref, "
+                                                              "friction, time step).")] = None,
+                out: Annotated[Path, typer.Option("-o", "--out", help="MJCF file to write.")] = Path(
+                    "robot.xml")) -> None:
+    """Write the robot as MJCF: free-floating torso, floor, sphere feet, one motor per actuator."""
+    spec = load_robot(robot)
+    c = load_spec(MujocoContactSpec, contact) if contact else MujocoContactSpec()
+    write_atomic(out, to_mjcf(spec, c))
     console.print(f"wrote {out}")

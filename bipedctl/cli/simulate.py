@@ -1,5 +1,5 @@
-"""``bipedctl simulate``: walk the designed controller in the rigid hybrid model or on
-compliant (Hunt–Crossley + LuGre) ground."""
+"""``bipedctl simulate``: walk the designed controller in the rigid hybrid model, on
+compliant (Hunt–Crossley + LuGre) ground, or in MuJoCo."""
 
 from __future__ import annotations
 
@@ -14,32 +14,63 @@ from rich.progress import Progress
 from bipedctl.cli.analyze import StudyArg
 from bipedctl.cli.common import console, handles_bad_input, write_atomic, write_json
 from bipedctl.cli.study import Study
-from bipedctl.config.contact import ContactSpec
+from bipedctl.config.contact import ContactSpec, MujocoContactSpec
 from bipedctl.config.errors import ConfigError
 from bipedctl.config.loader import load_spec
 from bipedctl.gait import load_gait
 from bipedctl.report.animation import stick_figure_gif
 from bipedctl.report.meta import provenance
 from bipedctl.sim import CompliantSimulator, RigidSimulator, SimulationResult
+from bipedctl.sim.mujoco_sim import MujocoMissing, MujocoSimulator, import_mujoco
 
-MODELS = ("rigid", "compliant")
+MODELS = ("rigid", "compliant", "mujoco")
+CONTACT_SPECS = {"compliant": ContactSpec, "mujoco": MujocoContactSpec}
 
 
-def _contact(model: str, contact: Path | None) -> ContactSpec | None:
-    if model != "compliant":
+def contact_spec(model: str, contact: Path | None):
+    """The contact spec of a soft-contact model (the file's, or the default); None for rigid."""
+    if model not in CONTACT_SPECS:
         return None
-    return load_spec(ContactSpec, contact) if contact else ContactSpec()
+    kind = CONTACT_SPECS[model]
+    return load_spec(kind, contact) if contact else kind()
+
+
+def check_model(model: str, contact: Path | None) -> None:
+    """Bad model choices are bad input (exit 2): unknown name, a contact file for the rigid
+    model, MuJoCo not installed."""
+    if model not in MODELS:
+        raise ConfigError("--model", "", f"unknown contact model {model!r} (available: {', '.join(MODELS)})")
+    if contact and model == "rigid":
+        raise ConfigError("--contact", "", "a contact file needs --model compliant or mujoco")
+    if model == "mujoco":
+        try:
+            import_mujoco()
+        except MujocoMissing as exc:
+            raise ConfigError("--model mujoco", "", str(exc)) from None
+
+
+def make_simulator(st: Study, orbit, xi, model: str = "rigid", contact=None, steps: int = 0,
+                   torque_limit: float | None = None, robot=None):
+    """A simulator of the study's closed loop; ``contact`` a spec object; ``robot`` (a model)
+    replaces the study's robot in the simulated plant (model mismatch: the law and orbit
+    stay the design's)."""
+    plant = robot or st.model
+    if model == "compliant":
+        return CompliantSimulator(plant, orbit, st.layout, xi, contact, torque_limit=torque_limit)
+    if model == "mujoco":
+        if torque_limit is not None:
+            contact = (contact or MujocoContactSpec()).model_copy(update={"torque_limit": torque_limit})
+        return MujocoSimulator(plant, orbit, st.layout, xi, contact)
+    friction = load_gait(st.paths["gait"]).friction
+    return RigidSimulator(plant, orbit, st.layout, xi, friction=friction, torque_limit=torque_limit,
+                          compile=steps >= 40 and robot is None)  # compiling pays off from ~40 steps
 
 
 def _setup(study: Path | None, controller: Path | None, model: str = "rigid", contact: Path | None = None,
            steps: int = 0):
     st = Study.open(study, controller)
     orbit = st.orbit_or_exit()
-    if model == "compliant":
-        return st, orbit, CompliantSimulator(st.model, orbit, st.layout, st.layout.xi0, _contact(model, contact))
-    friction = load_gait(st.paths["gait"]).friction
-    return st, orbit, RigidSimulator(st.model, orbit, st.layout, st.layout.xi0, friction=friction,
-                                     compile=steps >= 40)  # compiling pays off from ~40 steps
+    return st, orbit, make_simulator(st, orbit, st.layout.xi0, model, contact_spec(model, contact), steps)
 
 
 def _initial_state(st, orbit, perturb: float, rng) -> np.ndarray:
@@ -93,8 +124,8 @@ def summary(st: Study, r: SimulationResult) -> dict:
 def simulate(study: StudyArg = None,
              controller: Annotated[Path | None, typer.Option(help="Controller YAML (a design's).")] = None,
              compare: Annotated[Path | None, typer.Option(help="Second controller, same disturbances.")] = None,
-             model: Annotated[str, typer.Option(help="rigid (impacts) or compliant (LuGre ground).")] = "rigid",
-             contact: Annotated[Path | None, typer.Option(help="Contact YAML for --model compliant.")] = None,
+             model: Annotated[str, typer.Option(help="rigid (impacts), compliant (LuGre ground) or mujoco.")] = "rigid",
+             contact: Annotated[Path | None, typer.Option(help="Contact YAML for --model compliant/mujoco.")] = None,
              steps: Annotated[int, typer.Option(min=2)] = 100,
              perturb: Annotated[float, typer.Option(help="Std of the initial velocity perturbation.")] = 0.01,
              disturbance: Annotated[float, typer.Option(help="Std of d[k] on post-impact velocities.")] = 0.0,
@@ -102,10 +133,8 @@ def simulate(study: StudyArg = None,
              trials: Annotated[int, typer.Option(min=1, help="Monte Carlo seeds (parallel).")] = 1,
              out: Annotated[Path, typer.Option("--out")] = Path("out/simulate")) -> None:
     """Walk N steps from off the orbit; fall detection, per-stride distance and decay rate."""
-    if model not in MODELS:
-        raise ConfigError("--model", "", f"unknown contact model {model!r} (available: {', '.join(MODELS)})")
-    if contact and model != "compliant":
-        raise ConfigError("--contact", "", "a contact file needs --model compliant")
+    check_model(model, contact)
+    spec = contact_spec(model, contact)  # validated before any work
     st, orbit, sim = _setup(study, controller, model, contact, steps)
     rng = np.random.default_rng(seed)
     x0 = _initial_state(st, orbit, perturb, rng)
@@ -113,7 +142,6 @@ def simulate(study: StudyArg = None,
     runs = {"controller": (controller, sim)}
     if compare:
         runs["compare"] = (compare, _setup(study, compare, model, contact, steps)[2])
-    spec = _contact(model, contact)
     report: dict = {"model": model, "contact": spec.model_dump() if spec else None, "steps": steps,
                     "perturb": perturb, "disturbance": disturbance, "seed": seed}
     out.mkdir(parents=True, exist_ok=True)

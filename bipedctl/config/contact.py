@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, model_validator
 
 
@@ -31,4 +33,35 @@ class ContactSpec(BaseModel):
     def _friction_order(self) -> ContactSpec:
         if self.mu_coulomb > self.mu_static:
             raise ValueError("mu_coulomb must not exceed mu_static")
+        return self
+
+
+class MujocoContactSpec(BaseModel):
+    """MuJoCo's soft contact at a sphere foot: solref = (time constant, damping ratio) sets the
+    normal (and, through the pyramid/elliptic cone, tangential) stiffness; solimp the
+    impedance curve; ``friction`` the sliding coefficient. The law runs at ``control_period``
+    (zero-order hold) and switches stance when the swing foot carries ``switch_force`` ×
+    body weight, as in the compliant simulator."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    foot_radius: PositiveFloat = 0.01  # [m]
+    time_constant: PositiveFloat = 0.004  # [s] solref[0]; MuJoCo clamps it below 2 × timestep
+    damping_ratio: PositiveFloat = 1.0  # solref[1]
+    solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
+    friction: PositiveFloat = 1.0  # sliding µ
+    cone: Literal["pyramidal", "elliptic"] = "elliptic"
+    timestep: PositiveFloat = 2.5e-4  # [s]
+    integrator: Literal["Euler", "implicitfast", "RK4"] = "implicitfast"
+    control_period: PositiveFloat = 1e-3  # [s]
+    switch_force: float = Field(0.2, gt=0, lt=1)
+    torque_limit: PositiveFloat | None = None  # [N m] motor saturation (None: unlimited)
+
+    @model_validator(mode="after")
+    def _rates(self) -> MujocoContactSpec:
+        if self.time_constant < 2 * self.timestep:
+            raise ValueError(f"time_constant {self.time_constant} s is below 2 × timestep "
+                             f"({2 * self.timestep} s): MuJoCo would silently stiffen it")
+        if self.control_period < self.timestep:
+            raise ValueError("control_period must not be shorter than timestep")
         return self

@@ -17,9 +17,10 @@ import numpy as np
 from bipedctl.config.contact import ContactSpec
 from bipedctl.control.layout import ControllerLayout
 from bipedctl.gait.orbit import Orbit
-from bipedctl.model.robot import OTHER, RobotModel
+from bipedctl.model.robot import RobotModel
 from bipedctl.sim.law import PhaseLaw
 from bipedctl.sim.rigid import SimulationResult, hip_height_limit
+from bipedctl.sim.switching import PhaseLog, StanceSwitching, section_state
 
 
 def contact_force(c: ContactSpec, p, v, z):
@@ -39,8 +40,10 @@ class CompliantSimulator:
 
     def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout, xi: np.ndarray,
                  contact: ContactSpec | None = None, min_hip_height: float | None = None,
-                 chunk: float = 0.05, laws: dict[str, cs.Function] | None = None) -> None:
-        """``laws`` (stance → u(x)) replaces the designed θ-based laws, e.g. for a drop test."""
+                 chunk: float = 0.05, laws: dict[str, cs.Function] | None = None,
+                 torque_limit: float | None = None) -> None:
+        """``laws`` (stance → u(x)) replaces the designed θ-based laws, e.g. for a drop test;
+        ``torque_limit`` saturates the designed laws (see PhaseLaw)."""
         self.model, self.orbit, self.contact = model, orbit, contact or ContactSpec()
         c = self.contact
         m, n, nt = model, model.n, model.n_translation
@@ -50,7 +53,7 @@ class CompliantSimulator:
         self.T = orbit.T
         self.min_hip_height = hip_height_limit(model, orbit) if min_hip_height is None else min_hip_height
         self.x_star = orbit.x_star
-        laws = laws or {s: PhaseLaw(model, orbit, layout, s, xi).fn for s in ("R", "L")}
+        laws = laws or {s: PhaseLaw(model, orbit, layout, s, xi, torque_limit).fn for s in ("R", "L")}
         X = cs.MX.sym("X", 2 * ne + 4)
         qe, qde, z = X[:ne], X[ne:2 * ne], X[2 * ne:]
         stance = cs.MX.sym("left_stance")  # 0: right-stance law, 1: left-stance law
@@ -79,12 +82,7 @@ class CompliantSimulator:
         pen = cs.fmax(0, -cs.fmin(feet[0][2], feet[1][2]))
         self.monitor = cs.Function("monitor", [X], [cs.vertcat(fns[0], fns[1], qe[nt - 1], pen), vcom]
                                    ).map(k_per)
-        # Poincaré section of the compliant gait: mid left stance, θ_L = the middle of its range
-        # (the touchdown is a fast transient, a poor place to sample)
-        left = orbit.phase("L")
-        self.c_left, self.theta_mid = left.law.c, float(np.mean(orbit.theta_range))
-        th = left.theta()
-        self.mid_state = np.array([np.interp(self.theta_mid, th, row) for row in left.nodes])
+        self.mid_state = section_state(orbit)  # the samples' section: mid left stance
         self.v_mid = np.array(m["com_L"](self.mid_state[:n], self.mid_state[n:])[1]).ravel()
 
     def initial_state(self, x0: np.ndarray) -> np.ndarray:
@@ -117,59 +115,37 @@ class CompliantSimulator:
         the state and COM velocity at mid left stance of every stride."""
         ne, nt = self.ne, self.nt
         X = self.initial_state(self.x_star if x0 is None else np.asarray(x0, dtype=float))
-        stance, t, t_switch, done = "R", 0.0, -np.inf, 0  # the first switch is the touchdown at t = 0
-        samples, ts, xs, stances, reason = [], [], [], [], "completed"
-        seg_t, seg_x, seg_b, bases = [0.0], [self.pinned(X)], [X[:nt]], []
-        max_pen, vcoms, sampled = 0.0, [], True
-        while done < steps:
+        sw = StanceSwitching.for_orbit(self.orbit, self.weight, self.contact.switch_force, self.min_hip_height)
+        t, samples, vcoms, max_pen, reason = 0.0, [], [], 0.0, "completed"
+        log = PhaseLog(keep_trajectories)
+        log.start(0.0, self.pinned(X), X[:nt])
+        while sw.done < steps:
             try:
-                out = np.array(self.F(x0=X, p=float(stance == "L"))["xf"])
+                out = np.array(self.F(x0=X, p=float(sw.stance == "L"))["xf"])
             except RuntimeError as err:  # CVODES gives up on a state that has blown up
                 reason = f"fell: the integrator failed ({str(err).splitlines()[-1][-60:]})"
                 break
             mon, vcom = (np.array(a) for a in self.monitor(out))
             max_pen = max(max_pen, float(mon[3].max()))
-            swing_force = mon[1 if stance == "R" else 0]
             grid_t = t + self.control_period * np.arange(1, out.shape[1] + 1)
-            low = np.flatnonzero(mon[2] < self.min_hip_height)
-            ready = (grid_t - t_switch > 0.4 * self.T) & (swing_force > self.contact.switch_force * self.weight)
-            hit = np.flatnonzero(ready)
-            j = out.shape[1] - 1
-            if low.size and (not hit.size or low[0] <= hit[0]):
-                j, reason = int(low[0]), "fell: hip too low"
-            elif hit.size:
-                j = int(hit[0])
+            j, event = sw.scan(grid_t, mon[:2], mon[2])
             X, t = out[:, j].copy(), float(grid_t[j])
-            if not sampled:
-                past = np.flatnonzero(self.c_left @ out[nt:ne, : j + 1] >= self.theta_mid)
-                if past.size:
-                    samples.append(self.pinned(out[:, past[0]]))
-                    vcoms.append(vcom[:, past[0]])
-                    sampled = True
-            if keep_trajectories:
-                seg_t.extend(grid_t[: j + 1])
-                seg_x.extend(self.pinned(out[:, i]) for i in range(j + 1))
-                seg_b.extend(out[:nt, i] for i in range(j + 1))
-            if reason != "completed":
+            k = sw.section_index(out[nt:ne, : j + 1])
+            if k is not None:
+                samples.append(self.pinned(out[:, k]))
+                vcoms.append(vcom[:, k])
+            log.extend(grid_t[: j + 1], [self.pinned(out[:, i]) for i in range(j + 1)], out[:nt, : j + 1].T)
+            if event not in (None, "switch"):
+                reason = event
                 break
-            if hit.size:
-                new = OTHER[stance]
-                if keep_trajectories:
-                    ts.append(np.array(seg_t))
-                    xs.append(np.array(seg_x).T)
-                    bases.append(np.array(seg_b).T)
-                    stances.append(stance)
-                    seg_t, seg_x, seg_b = [t], [self.pinned(X)], [X[:nt]]
-                if new == "L":
-                    sampled = False
-                elif disturbances is not None:
-                    X[ne + nt: 2 * ne] += disturbances[done // 2]
-                stance, t_switch, done = new, t, done + 1
+            if event == "switch":
+                log.close(sw.stance)
+                log.start(t, self.pinned(X), X[:nt])
+                if sw.switch(t) == "R" and disturbances is not None:
+                    X[ne + nt: 2 * ne] += disturbances[(sw.done - 1) // 2]
                 if progress:
-                    progress(done)
-            elif t - max(t_switch, 0.0) > 3 * self.T:
-                reason = "fell: no stance switch within the time limit"
-                break
+                    progress(sw.done)
+        done = sw.done
         samples = np.array(samples).reshape(-1, 2 * self.n)
         dist = np.linalg.norm(samples - self.mid_state, axis=1)
         dv = np.array([np.linalg.norm(v - self.v_mid) for v in vcoms])
@@ -177,10 +153,6 @@ class CompliantSimulator:
         # in the stride-to-stride change of the samples
         change = np.linalg.norm(np.diff(samples, axis=0), axis=1)
         extras = {"max_penetration": max_pen, "stride_change": change}
-        if keep_trajectories and len(seg_t) > 1:  # the phase in which the run ended
-            ts.append(np.array(seg_t))
-            xs.append(np.array(seg_x).T)
-            bases.append(np.array(seg_b).T)
-            stances.append(stance)
-        return SimulationResult(done, reason != "completed", reason, samples, dist, dv, ts, xs, stances, extras,
-                                bases)
+        log.close(sw.stance, final=True)  # the phase in which the run ended
+        return SimulationResult(done, reason != "completed", reason, samples, dist, dv, log.times, log.states,
+                                log.stances, extras, log.bases)

@@ -66,9 +66,11 @@ class PhaseLaw:
     in θ by AD) through samples of the orbit's Hermite interpolant (see _reference_data).
 
     ``signals`` is the law on independent symbols (q, q̇, θ, θ̇, ψ, ψ̇) before θ = c·q and
-    ψ = ψ(q) are substituted: subsystem i's rows depend only on its own signals."""
+    ψ = ψ(q) are substituted: subsystem i's rows depend only on its own signals.
+    ``torque_limit`` (per actuator, or one number) saturates u as the motors would."""
 
-    def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout, stance: str, xi):
+    def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout, stance: str, xi,
+                 torque_limit: float | np.ndarray | None = None):
         ph = orbit.phase(stance)
         n, ng = model.n, len(model.global_variable_names)
         q, v = cs.MX.sym("q", n), cs.MX.sym("v", n)
@@ -89,6 +91,9 @@ class PhaseLaw:
         u_ff = bezier(cs.DM(ph.law.alpha), (th - ph.law.theta_range[0])
                       / (ph.law.theta_range[1] - ph.law.theta_range[0]))
         u = u_ff - Kq @ e - Kv @ ed
+        if torque_limit is not None:
+            lim = cs.DM(np.broadcast_to(np.asarray(torque_limit, dtype=float), (len(model.actuators),)))
+            u = cs.fmin(cs.fmax(u, -lim), lim)
         self.signals = cs.Function(f"law_signals_{stance}", [q, v, th, th_d, psi, psi_v], [u],
                                    ["q", "v", "theta", "theta_dot", "psi", "psi_dot"], ["u"])
         c = cs.DM(ph.law.c)

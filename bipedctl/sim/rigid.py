@@ -66,12 +66,13 @@ class RigidSimulator:
 
     def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout, xi: np.ndarray,
                  friction: float = 0.6, min_hip_height: float | None = None, rtol: float = 1e-8,
-                 compile: bool = False) -> None:
+                 compile: bool = False, torque_limit: float | None = None) -> None:
         """``compile`` generates and compiles C for the closed-loop dynamics (about 3 s per
         phase with gcc -O1 the first time, cached after; 4× faster evaluations: worth it
-        for long runs). ``min_hip_height`` defaults to :func:`hip_height_limit`."""
+        for long runs). ``min_hip_height`` defaults to :func:`hip_height_limit`;
+        ``torque_limit`` saturates the law (see PhaseLaw)."""
         self.model, self.orbit, self.friction = model, orbit, friction
-        self.laws = {s: PhaseLaw(model, orbit, layout, s, xi) for s in ("R", "L")}
+        self.laws = {s: PhaseLaw(model, orbit, layout, s, xi, torque_limit) for s in ("R", "L")}
         self.rtol = rtol
         self.min_hip_height = hip_height_limit(model, orbit) if min_hip_height is None else min_hip_height
         self.x_star = orbit.x_star

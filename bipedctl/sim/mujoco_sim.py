@@ -1,0 +1,152 @@
+"""MuJoCo simulation: an independent physics engine and contact model (soft constraints at
+sphere feet, solref/solimp) walking the project's nonlinear θ-based law.
+
+The model is the spec exported as MJCF (:func:`bipedctl.model.mjcf.to_mjcf`); the law is
+evaluated at the control rate on the body-part coordinates q (the torso angles come from
+the free joint's quaternion, their rates from its body-frame angular velocity) and held
+between updates. Stance switching, fall detection and the mid-left-stance samples are the
+compliant simulator's (:mod:`bipedctl.sim.switching`). Nothing here uses the project's
+dynamics: only its kinematics, to place the robot at the start and to report the COM.
+"""
+
+from __future__ import annotations
+
+import casadi as cs
+import numpy as np
+
+from bipedctl.codegen import Buffered
+from bipedctl.config.contact import MujocoContactSpec
+from bipedctl.control.layout import ControllerLayout
+from bipedctl.gait.orbit import Orbit
+from bipedctl.model.mjcf import FOOT_GEOM, BaseMap, to_mjcf, uses_free_joint
+from bipedctl.model.robot import RobotModel
+from bipedctl.sim.law import PhaseLaw
+from bipedctl.sim.rigid import SimulationResult, hip_height_limit
+from bipedctl.sim.switching import PhaseLog, StanceSwitching, section_state
+
+
+class MujocoMissing(RuntimeError):
+    """The optional ``mujoco`` package is not installed."""
+
+
+def import_mujoco():
+    try:
+        import mujoco
+    except ImportError as exc:
+        raise MujocoMissing("the MuJoCo simulator needs the optional extra: pip install 'bipedctl[mujoco]'") from exc
+    return mujoco
+
+
+class MujocoSimulator:
+    """The closed loop in MuJoCo, N steps, disturbances at the L→R switches."""
+
+    def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout, xi: np.ndarray,
+                 contact: MujocoContactSpec | None = None, min_hip_height: float | None = None,
+                 laws: dict[str, cs.Function] | None = None) -> None:
+        mj = self.mujoco = import_mujoco()
+        self.model, self.orbit = model, orbit
+        self.contact = c = contact or MujocoContactSpec()
+        self.mj = mj.MjModel.from_xml_string(to_mjcf(model.spec, c))
+        self.data = mj.MjData(self.mj)
+        self.n, self.nt, self.ne = model.n, model.n_translation, model.n_ext
+        self.free = uses_free_joint(model.spec)
+        self.base_map = BaseMap.of(model.spec) if self.free else None
+        laws = laws or {s: PhaseLaw(model, orbit, layout, s, xi, c.torque_limit).fn for s in ("R", "L")}
+        self.laws = {s: Buffered(f) for s, f in laws.items()}
+        self.feet = [mj.mj_name2id(self.mj, mj.mjtObj.mjOBJ_GEOM, FOOT_GEOM[s]) for s in ("right", "left")]
+        self.substeps = max(1, round(c.control_period / c.timestep))
+        self.control_period = self.substeps * self.mj.opt.timestep
+        self.weight = model.total_mass * model.spec.gravity
+        self.min_hip_height = hip_height_limit(model, orbit) if min_hip_height is None else min_hip_height
+        self.x_star = orbit.x_star
+        self.mid_state = section_state(orbit)
+        qe, qde = cs.MX.sym("qe", self.ne), cs.MX.sym("qde", self.ne)
+        self._vcom = Buffered(cs.Function("vcom", [qe, qde], [cs.jtimes(model["com_ext"](qe), qe, qde)]))
+        self.v_mid = self._vcom(*self._extended_mid())[0]
+        self._force = np.zeros(6)
+
+    def _extended_mid(self):
+        x = self.mid_state
+        qe, qde = (np.array(a).ravel() for a in self.model["base_L"](x[: self.n], x[self.n:]))
+        return qe, qde
+
+    # -- state maps -----------------------------------------------------------------------
+    def set_extended(self, qe: np.ndarray, qde: np.ndarray) -> None:
+        d = self.data
+        if self.free:
+            d.qpos[:], d.qvel[:] = self.base_map.to_mujoco(qe, qde, self.n - 3)
+        else:
+            d.qpos[:], d.qvel[:] = qe, qde
+        self.mujoco.mj_forward(self.mj, d)
+
+    def extended(self) -> tuple[np.ndarray, np.ndarray]:
+        d = self.data
+        if self.free:
+            return self.base_map.from_mujoco(d.qpos, d.qvel)
+        return d.qpos.copy(), d.qvel.copy()
+
+    def initial_state(self, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """x0 on S_{R→L} (right foot point on the ground at the origin) in extended coordinates."""
+        qe, qde = (np.array(a).ravel() for a in self.model["base_R"](x0[: self.n], x0[self.n:]))
+        return qe, qde
+
+    def normal_forces(self) -> np.ndarray:
+        """Normal contact force on the right and left foot [N]."""
+        mj, d, out = self.mujoco, self.data, np.zeros(2)
+        for i in range(d.ncon):
+            con = d.contact[i]
+            for k, g in enumerate(self.feet):
+                if g in (con.geom1, con.geom2):
+                    mj.mj_contactForce(self.mj, d, i, self._force)
+                    out[k] += self._force[0]
+        return out
+
+    # -- walking ----------------------------------------------------------------------------
+    def run(self, x0: np.ndarray | None = None, steps: int = 100, disturbances: np.ndarray | None = None,
+            keep_trajectories: bool = False, progress=None) -> SimulationResult:
+        """Start at x0 (default x*) in right stance as the left foot touches down; samples the
+        state and COM velocity at mid left stance of every stride."""
+        mj, d, n, nt = self.mujoco, self.data, self.n, self.nt
+        self.set_extended(*self.initial_state(self.x_star if x0 is None else np.asarray(x0, dtype=float)))
+        sw = StanceSwitching.for_orbit(self.orbit, self.weight, self.contact.switch_force, self.min_hip_height)
+        log = PhaseLog(keep_trajectories)
+        qe, qde = self.extended()
+        log.start(0.0, np.concatenate([qe[nt:], qde[nt:]]), qe[:nt])
+        samples, vcoms, max_pen, reason, t = [], [], 0.0, "completed", 0.0
+        while sw.done < steps:
+            x = np.concatenate([qe[nt:], qde[nt:]])
+            d.ctrl[:] = self.laws[sw.stance](x)[0]
+            mj.mj_step(self.mj, d, self.substeps)
+            t += self.control_period
+            qe, qde = self.extended()
+            if not (np.all(np.isfinite(qe)) and np.all(np.isfinite(qde))):
+                reason = "fell: the simulation diverged"
+                break
+            x = np.concatenate([qe[nt:], qde[nt:]])
+            if d.ncon:
+                max_pen = max(max_pen, float(-min(0.0, d.contact.dist.min())))
+            _, event = sw.scan(np.array([t]), self.normal_forces()[:, None], np.array([qe[nt - 1]]))
+            if sw.section_index(x[:n, None]) is not None:
+                samples.append(x)
+                vcoms.append(self._vcom(qe, qde)[0])
+            log.extend([t], [x], [qe[:nt]])
+            if event not in (None, "switch"):
+                reason = event
+                break
+            if event == "switch":
+                log.close(sw.stance)
+                log.start(t, x, qe[:nt])
+                if sw.switch(t) == "R" and disturbances is not None:
+                    qde = qde.copy()
+                    qde[nt:] += disturbances[(sw.done - 1) // 2]
+                    self.set_extended(qe, qde)
+                if progress:
+                    progress(sw.done)
+        log.close(sw.stance, final=True)
+        samples = np.array(samples).reshape(-1, 2 * n)
+        dist = np.linalg.norm(samples - self.mid_state, axis=1)
+        dv = np.array([np.linalg.norm(v - self.v_mid) for v in vcoms])
+        change = np.linalg.norm(np.diff(samples, axis=0), axis=1)
+        extras = {"max_penetration": max_pen, "stride_change": change, "switch_times": np.array(sw.history)}
+        return SimulationResult(sw.done, reason != "completed", reason, samples, dist, dv, log.times, log.states,
+                                log.stances, extras, log.bases)

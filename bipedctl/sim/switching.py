@@ -1,0 +1,117 @@
+"""Stance switching for simulators whose touchdown takes time (compliant ground, MuJoCo).
+
+The controller does not see an impact: it switches from the stance-s law to the other one
+when the swing foot's normal force exceeds a fraction of the body weight, no sooner than
+0.4 T after the last switch (the lifting foot's unloading is not a touchdown). A hip below
+the limit is a fall; so is a step that never ends (3 T). The Poincaré samples of these
+gaits are taken at mid left stance (θ_L at the middle of its range): the touchdown is a
+fast transient, a poor place to sample.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bipedctl.gait.orbit import Orbit
+from bipedctl.model.robot import OTHER
+
+HIP_TOO_LOW = "fell: hip too low"
+NO_SWITCH = "fell: no stance switch within the time limit"
+
+
+@dataclass
+class StanceSwitching:
+    """The phase state of one walk: stance, time of the last switch, steps done."""
+
+    step_time: float  # T of one step on the orbit
+    switch_force: float  # [N]
+    min_hip_height: float  # [m]
+    theta_gain: np.ndarray  # c of θ_L = c·q
+    theta_mid: float
+    stance: str = "R"
+    t_switch: float = -np.inf  # the first switch is the touchdown at t = 0
+    done: int = 0
+    sampled: bool = True  # the current left stance has been sampled (none before the first)
+    history: list[float] = field(default_factory=list)  # switch times
+
+    @classmethod
+    def for_orbit(cls, orbit: Orbit, weight: float, switch_fraction: float, min_hip_height: float):
+        left = orbit.phase("L")
+        return cls(orbit.T, switch_fraction * weight, min_hip_height, np.asarray(left.law.c, dtype=float),
+                   float(np.mean(orbit.theta_range)))
+
+    def scan(self, times: np.ndarray, normal_forces: np.ndarray, hip_heights: np.ndarray) -> tuple[int, str | None]:
+        """The first event among samples at ``times`` (normal forces (2, k): right, left):
+        (its index, "switch" or a fall reason), or (the last index, None)."""
+        swing = normal_forces[1 if self.stance == "R" else 0]
+        low = np.flatnonzero(hip_heights < self.min_hip_height)
+        ready = (times - self.t_switch > 0.4 * self.step_time) & (swing > self.switch_force)
+        hit = np.flatnonzero(ready)
+        if low.size and (not hit.size or low[0] <= hit[0]):
+            return int(low[0]), HIP_TOO_LOW
+        if hit.size:
+            return int(hit[0]), "switch"
+        if times[-1] - max(self.t_switch, 0.0) > 3 * self.step_time:
+            return len(times) - 1, NO_SWITCH
+        return len(times) - 1, None
+
+    def switch(self, t: float) -> str:
+        """Change stance at time t; returns the new stance (a new left stance wants a sample)."""
+        self.stance = OTHER[self.stance]
+        self.t_switch, self.done = t, self.done + 1
+        self.history.append(t)
+        if self.stance == "L":
+            self.sampled = False
+        return self.stance
+
+    def section_index(self, pinned_q: np.ndarray) -> int | None:
+        """Index of the first column of q (n, k) at or past mid left stance, if one is due."""
+        if self.sampled or self.stance != "L":
+            return None
+        past = np.flatnonzero(self.theta_gain @ pinned_q >= self.theta_mid)
+        if not past.size:
+            return None
+        self.sampled = True
+        return int(past[0])
+
+
+def section_state(orbit: Orbit) -> np.ndarray:
+    """The orbit's state at mid left stance (θ_L at the middle of its range)."""
+    left = orbit.phase("L")
+    th, mid = left.theta(), float(np.mean(orbit.theta_range))
+    return np.array([np.interp(mid, th, row) for row in left.nodes])
+
+
+class PhaseLog:
+    """Per-phase trajectories (times, pinned states, world base translations) of a walk
+    sampled on a fixed grid; a no-op unless ``keep``."""
+
+    def __init__(self, keep: bool) -> None:
+        self.keep = keep
+        self.times: list[np.ndarray] = []
+        self.states: list[np.ndarray] = []
+        self.bases: list[np.ndarray] = []
+        self.stances: list[str] = []
+        self._t: list[float] = []
+        self._x: list[np.ndarray] = []
+        self._b: list[np.ndarray] = []
+
+    def start(self, t: float, x: np.ndarray, base: np.ndarray) -> None:
+        if self.keep:
+            self._t, self._x, self._b = [t], [x], [base]
+
+    def extend(self, times, states, bases) -> None:
+        if self.keep:
+            self._t.extend(times)
+            self._x.extend(states)
+            self._b.extend(bases)
+
+    def close(self, stance: str, final: bool = False) -> None:
+        """End the current phase (``final``: the one the run ended in, kept if it moved)."""
+        if self.keep and (not final or len(self._t) > 1):
+            self.times.append(np.array(self._t))
+            self.states.append(np.array(self._x).T)
+            self.bases.append(np.array(self._b).T)
+            self.stances.append(stance)

@@ -1,0 +1,157 @@
+"""The MuJoCo model against the project's on random states, the first MuJoCo step against the
+rigid simulator on stiff contact, the stance switching both soft-contact simulators share,
+and bad input (contact YAML, a missing mujoco package)."""
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from bipedctl.cli.main import app
+from bipedctl.cli.study import Study
+from bipedctl.config.contact import MujocoContactSpec
+from bipedctl.config.loader import config_path
+from bipedctl.model.mjcf import FOOT_GEOM, BaseMap, to_mjcf, uses_free_joint
+from bipedctl.sim.switching import HIP_TOO_LOW, NO_SWITCH, StanceSwitching
+
+mujoco = pytest.importorskip("mujoco")
+runner = CliRunner()
+
+
+def _mujoco_state(model, qe, qde):
+    spec = model.spec
+    if uses_free_joint(spec):
+        bm = BaseMap.of(spec)
+        qpos, qvel = bm.to_mujoco(qe, qde, model.n - 3)
+        T = np.eye(len(qvel))
+        T[:6, :6] = bm.velocity_map(qe[3:6])
+        return qpos, qvel, T, bm
+    return qe, qde, np.eye(len(qe)), None
+
+
+def test_mujoco_model_matches_the_projects(model, rng):
+    """Total mass, M_e = Tᵀ M_mj T (T: q̇_e ↦ qvel), the unforced accelerations (bias forces
+    through M), COM and foot positions on random states, and the base map's round trip."""
+    m = mujoco.MjModel.from_xml_string(to_mjcf(model.spec))
+    d = mujoco.MjData(m)
+    assert sum(m.body_mass) == pytest.approx(model.total_mass, rel=1e-12)
+    ne, nt = model.n_ext, model.n_translation
+    for _ in range(5):
+        qe, qde = rng.uniform(-0.6, 0.6, ne), rng.normal(size=ne)
+        qe[model.spec.base.translation.index("z")] += 3.0  # in the air: no contact forces
+        qpos, qvel, T, bm = _mujoco_state(model, qe, qde)
+        if bm is not None:
+            back = bm.from_mujoco(qpos, qvel)
+            np.testing.assert_allclose(np.concatenate(back), np.concatenate([qe, qde]), atol=1e-12)
+        d.qpos[:], d.qvel[:], d.ctrl[:] = qpos, qvel, 0.0
+        mujoco.mj_forward(m, d)
+        M = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, M)
+        Me = np.array(model["mass_matrix_ext"](qe))
+        np.testing.assert_allclose(T.T @ M @ T, Me, atol=1e-10 * np.abs(Me).max())
+        # unforced motion: qacc = T q̈_e + Ṫ q̇_e, Ṫ by central differences along q̇_e
+        qdd = np.linalg.solve(Me, -np.array(model["bias_ext"](qe, qde)).ravel())
+        Tdot = np.zeros_like(T)
+        if bm is not None:
+            eps = 1e-6
+            Tp, Tm = (bm.velocity_map(qe[3:6] + s * eps * qde[3:6]) for s in (1, -1))
+            Tdot[:6, :6] = (Tp - Tm) / (2 * eps)
+        np.testing.assert_allclose(d.qacc, T @ qdd + Tdot @ qde, atol=1e-7 * max(1, np.abs(d.qacc).max()))
+        np.testing.assert_allclose(d.subtree_com[1], np.array(model["com_ext"](qe)).ravel(), atol=1e-12)
+        feet = [np.array(p).ravel() for p in model["feet_ext"](qe)]
+        for side, p in zip(("right", "left"), feet, strict=True):
+            gid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, FOOT_GEOM[side])
+            # the sphere's centre lies one radius from the foot point towards the shank's origin
+            assert np.linalg.norm(d.geom_xpos[gid] - p) == pytest.approx(m.geom_size[gid][0], rel=1e-9)
+        assert nt == len(model.spec.base.translation)
+
+
+def test_stance_switching_rules():
+    """The rules both soft-contact simulators use: no switch before 0.4 T, the swing foot's
+    force decides, a low hip wins over a switch at the same sample, a step past 3 T is a fall."""
+    sw = StanceSwitching(step_time=0.5, switch_force=100.0, min_hip_height=0.7, theta_gain=np.array([1.0, 0.0]),
+                         theta_mid=0.1)
+    t = np.array([0.1, 0.2, 0.3])
+    forces = np.array([[700.0, 700, 700], [0, 50, 150]])  # right, left
+    assert sw.scan(t, forces, np.full(3, 0.9)) == (2, "switch")
+    assert sw.scan(t, forces, np.array([0.9, 0.9, 0.6])) == (2, HIP_TOO_LOW)
+    assert sw.switch(0.3) == "L" and not sw.sampled
+    assert sw.scan(np.array([0.4]), np.array([[500.0], [700]]), np.array([0.9])) == (0, None)  # 0.1 s < 0.4 T
+    assert sw.section_index(np.array([[0.05, 0.1, 0.2], [0, 0, 0]])) == 1 and sw.sampled
+    assert sw.section_index(np.array([[0.3], [0]])) is None  # once per left stance
+    assert sw.scan(np.array([1.9]), np.array([[0.0], [700]]), np.array([0.9])) == (0, NO_SWITCH)
+
+
+@pytest.fixture(scope="module")
+def study3d():
+    st = Study.open(config_path("studies", "biped3d-exp"), config_path("controllers", "biped3d"))
+    return st, st.orbit()
+
+
+def test_first_mujoco_step_follows_the_rigid_orbit_on_stiff_contact(study3d):
+    """From x* on stiff contact (1 mm spheres, 1 ms, 0.1 ms steps) MuJoCo's first mid-left-stance
+    sample lies within a few mrad of the rigid orbit's; softer contact moves it further."""
+    from bipedctl.sim.mujoco_sim import MujocoSimulator
+
+    st, orbit = study3d
+    n = st.model.n
+    gaps = {}
+    for tc, radius, dt in ((0.001, 0.001, 1e-4), (0.02, 0.01, 1e-3)):
+        c = MujocoContactSpec(time_constant=tc, foot_radius=radius, timestep=dt, control_period=max(dt, 1e-3))
+        sim = MujocoSimulator(st.model, orbit, st.layout, st.layout.xi0, c)
+        r = sim.run(steps=2)
+        assert len(r.samples) >= 1
+        gaps[tc] = np.abs(r.samples[0][:n] - sim.mid_state[:n]).max()
+    assert gaps[0.001] < 1e-2  # measured 5.4 mrad (torso yaw); a wrong state map is O(0.1)
+    assert gaps[0.02] > 2 * gaps[0.001]
+
+
+def test_3d_mujoco_walk_through_the_cli(tmp_path):
+    """Ten MuJoCo steps of the shipped 3D exp design from the study's default contact file,
+    with the same summary fields as the other models."""
+    out = tmp_path / "mj"
+    ctrl = Path(__file__).parents[1] / "results" / "biped3d-exp" / "controller.yaml"
+    res = runner.invoke(app, ["simulate", "--model", "mujoco", "--controller", str(ctrl), "--steps", "10",
+                              "--contact", str(config_path("contact", "mujoco")), "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["model"] == "mujoco" and summary["contact"]["time_constant"] == 0.004
+    c = summary["controller"]
+    assert not c["fell"] and c["steps_completed"] == 10
+    assert 0 < c["contact"]["max_penetration_mm"] < 10 and "torso_yaw" in c
+
+
+def test_export_mjcf_compiles(tmp_path):
+    out = tmp_path / "robot.xml"
+    res = runner.invoke(app, ["robot", "export-mjcf", "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    m = mujoco.MjModel.from_xml_path(str(out))
+    assert m.nu == 6 and m.nv == 12  # free joint (6) + 6 joints
+
+
+@pytest.mark.parametrize("text, key", [
+    ("time_constant: -1\n", "time_constant"),
+    ("foot_radius: 0.01\nfoot_radious: 0.02\n", "foot_radious"),
+    ("time_constant: 0.0001\ntimestep: 0.001\n", "below 2 × timestep"),
+    ("friction: [1, 2\n", "invalid YAML"),
+])
+def test_bad_mujoco_contact_file_exits_2_and_writes_nothing(tmp_path, text, key):
+    bad = tmp_path / "contact.yaml"
+    bad.write_text(text)
+    out = tmp_path / "out"
+    for args in (["simulate", "--model", "mujoco", "--contact", str(bad), "--out", str(out)],
+                 ["robot", "export-mjcf", "--contact", str(bad), "-o", str(out / "r.xml")]):
+        res = runner.invoke(app, args)
+        assert res.exit_code == 2 and key in res.output, res.output
+        assert "Traceback" not in res.output and not out.exists()
+
+
+def test_missing_mujoco_package_is_bad_input(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco raises ImportError
+    out = tmp_path / "out"
+    res = runner.invoke(app, ["simulate", "--model", "mujoco", "--out", str(out)])
+    assert res.exit_code == 2 and "pip install 'bipedctl[mujoco]'" in res.output, res.output
+    assert not out.exists()
