@@ -9,6 +9,7 @@ from bipedctl.cli import design, robot
 from bipedctl.cli.analyze import analyze
 from bipedctl.cli.batch import batch
 from bipedctl.cli.gait import gait
+from bipedctl.cli.robustness import robustness
 from bipedctl.cli.simulate import simulate
 
 app = typer.Typer(
@@ -23,6 +24,7 @@ app.command()(gait)
 app.command()(analyze)
 app.command()(simulate)
 app.command()(batch)
+app.command()(robustness)
 
 
 @app.command()

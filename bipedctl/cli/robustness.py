@@ -1,0 +1,211 @@
+"""``bipedctl robustness``: the robustness matrix. Rows are conditions (contact models,
+disturbances, model errors, saturation), columns controllers; every cell walks each
+controller K times from perturbed starts under the same seeds. The (cell, controller, trial)
+runs are independent and spread over processes."""
+
+from __future__ import annotations
+
+import os
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+
+from bipedctl.cli.analyze import StudyArg
+from bipedctl.cli.common import console, handles_bad_input, is_terminal, write_atomic, write_json
+from bipedctl.cli.simulate import check_model, make_simulator
+from bipedctl.cli.study import Study
+from bipedctl.config.errors import ConfigError
+from bipedctl.config.robot import RobotSpec
+from bipedctl.config.robustness import Cell, RobustnessGrid, load_grid
+from bipedctl.gait import load_gait
+from bipedctl.model import build_model
+from bipedctl.report.meta import provenance
+
+_OPEN: dict = {}  # per worker process: (study, controller) → (Study, orbit)
+
+
+def perturbed_robot(spec: RobotSpec, error: float, rng: np.random.Generator) -> RobotSpec:
+    """Every link's mass and inertia scaled by independent factors U(1 − error, 1 + error)."""
+    links = []
+    for lk in spec.links:
+        fm, fi = rng.uniform(1 - error, 1 + error, size=2)
+        inertia = tuple(tuple(fi * v for v in row) for row in lk.inertia)
+        links.append(lk.model_copy(update={"mass": fm * lk.mass, "inertia": inertia}))
+    return spec.model_copy(update={"links": links})
+
+
+def _open(study: Path | None, controller: Path | None):
+    key = (str(study), str(controller))
+    if key not in _OPEN:
+        st = Study.open(study, controller)
+        _OPEN[key] = (st, st.orbit())
+    return _OPEN[key]
+
+
+def cell_trial(study: Path | None, controller: Path | None, cell: Cell, steps: int, perturb: float,
+               seed: int) -> dict:
+    """One walk of one controller in one cell; the seed fixes the start, d[k] and the model error."""
+    st, orbit = _open(study, controller)
+    rng = np.random.default_rng(seed)
+    n = st.model.n
+    x0 = orbit.x_star.copy()
+    x0[n:] += perturb * rng.normal(size=n)
+    d = cell.disturbance * rng.normal(size=(steps, n)) if cell.disturbance else None
+    robot = build_model(perturbed_robot(st.model.spec, cell.mass_error, rng)) if cell.mass_error else None
+    limit = load_gait(st.paths["gait"]).torque_limit if cell.torque_limit == "gait" else cell.torque_limit
+    sim = make_simulator(st, orbit, st.layout.xi0, cell.model, cell.contact_spec(), steps, limit, robot)
+    r = sim.run(x0, steps, d)
+    out = {"seed": seed, "fell": r.fell, "reason": r.reason, "steps": r.steps,
+           "mean_com_velocity_deviation": float(np.mean(r.com_velocity_deviation))
+           if len(r.com_velocity_deviation) else float("nan")}
+    names = st.model.coordinates
+    tail = r.samples[-10:]  # the last 20 steps = 10 strides
+    for angle in ("torso_yaw", "torso_roll"):
+        if angle in names and not r.fell and len(tail):
+            out[f"mean_{angle}"] = float(tail[:, names.index(angle)].mean())
+    return out
+
+
+def summarize(cell: Cell, trials: list[dict]) -> dict:
+    """Fall rate, mean steps, fall reasons, COM-velocity deviation and the mean torso yaw and
+    roll over the last 20 steps of the walks that did not fall."""
+    params = cell.model_dump(exclude={"name", "model"})
+    spec = cell.contact_spec()  # the overrides as the contact spec read them (YAML's 1.0e8 is a string)
+    params["contact"] = {k: getattr(spec, k) for k in cell.contact}
+    out = {"model": cell.model, "parameters": params,
+           "trials": len(trials), "fall_rate": float(np.mean([t["fell"] for t in trials])),
+           "mean_steps": float(np.mean([t["steps"] for t in trials])),
+           "fall_reasons": dict(Counter(t["reason"] for t in trials if t["fell"])),
+           "mean_com_velocity_deviation": float(np.nanmean([t["mean_com_velocity_deviation"] for t in trials]))}
+    for angle in ("torso_yaw", "torso_roll"):
+        vals = [t[f"mean_{angle}"] for t in trials if f"mean_{angle}" in t]
+        out[f"mean_{angle}"] = float(np.mean(vals)) if vals else None
+    out["runs"] = trials
+    return out
+
+
+def _label(path: Path | None, used: set[str]) -> str:
+    """A column name: the design folder of a controller.yaml, else the file's stem."""
+    if path is None:
+        name = "study default"
+    else:
+        name = path.parent.name if path.name == "controller.yaml" and path.parent.name else path.stem
+    base, k = name, 2
+    while name in used:
+        name, k = f"{base}-{k}", k + 1
+    used.add(name)
+    return name
+
+
+def run_matrix(study: Path | None, controllers: list[Path | None], grid: RobustnessGrid, workers: int,
+               log=None) -> dict[str, dict[str, dict]]:
+    """{cell: {controller label: summary}} of the whole grid."""
+    used: set[str] = set()
+    labels = [_label(c, used) for c in controllers]
+    cost = {"compliant": 0, "mujoco": 1, "rigid": 2}  # slowest first: the pool ends together
+    tasks = [(cell, label, ctrl, grid.seed + k) for cell in sorted(grid.cells, key=lambda c: cost[c.model])
+             for label, ctrl in zip(labels, controllers, strict=True) for k in range(grid.trials)]
+    results: dict[tuple[str, str], list[dict]] = {}
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = {pool.submit(cell_trial, study, ctrl, cell, grid.steps, grid.perturb, seed): (cell.name, label)
+                   for cell, label, ctrl, seed in tasks}
+        for done, fut in enumerate(as_completed(futures), 1):
+            key = futures[fut]
+            try:
+                trial = fut.result()
+            except Exception as exc:  # a crashed run is a failed trial, reported with its error
+                trial = {"seed": None, "fell": True, "reason": f"error: {type(exc).__name__}: {exc}"[:200],
+                         "steps": 0, "mean_com_velocity_deviation": float("nan")}
+            results.setdefault(key, []).append(trial)
+            if log:
+                log(done, len(tasks), key, trial)
+    return {cell.name: {label: summarize(cell, sorted(results[(cell.name, label)], key=lambda t: t["seed"] or 0))
+                        for label in labels} for cell in grid.cells}
+
+
+@handles_bad_input
+def robustness(study: StudyArg = None,
+               controller: Annotated[Path | None, typer.Option(help="Controller YAML (a design's).")] = None,
+               compare: Annotated[list[Path] | None, typer.Option(help="More controllers (columns).")] = None,
+               grid: Annotated[Path | None, typer.Option(help="Grid YAML (default: the shipped one).")] = None,
+               trials: Annotated[int | None, typer.Option(min=1, help="Override the grid's trials.")] = None,
+               steps: Annotated[int | None, typer.Option(min=2, help="Override the grid's steps.")] = None,
+               max_fall_rate: Annotated[float, typer.Option(help="Exit 1 when a cell falls more often.")] = 0.0,
+               workers: Annotated[int, typer.Option(min=1, help="Parallel processes.")] = os.cpu_count() or 1,
+               out: Annotated[Path, typer.Option("--out")] = Path("out/robustness")) -> None:
+    """The robustness matrix: DIR/robustness.json and DIR/robustness.png (fall rate per cell
+    and controller). Exit 1 when any cell's fall rate exceeds --max-fall-rate."""
+    g = load_grid(grid)
+    g = g.model_copy(update={k: v for k, v in (("trials", trials), ("steps", steps)) if v is not None})
+    for i, cell in enumerate(g.cells):
+        try:
+            check_model(cell.model, None)
+        except ConfigError as exc:
+            raise ConfigError(str(grid or "default grid"), f"cells[{i}].model", exc.message) from None
+    controllers = [controller, *(compare or [])]
+    for c in controllers:  # bad input before any work
+        Study.open(study, c)
+    console.print(f"robustness: {len(g.cells)} cells × {len(controllers)} controllers × {g.trials} trials "
+                  f"of {g.steps} steps on {workers} processes")
+    terminal = is_terminal()
+
+    def log(done, total, key, trial):
+        if not terminal or done == total or trial["fell"]:
+            console.print(f"[{done}/{total}] {key[0]} / {key[1]} seed {trial['seed']}: "
+                          f"{trial['reason']} after {trial['steps']} steps", highlight=False)
+
+    matrix = run_matrix(study, controllers, g, workers, log)
+    labels = list(next(iter(matrix.values())))
+    st = Study.open(study, controller)
+    report = {"grid": g.model_dump(), "controllers": {lb: str(c) if c else "study default"
+                                                       for lb, c in zip(labels, controllers, strict=True)},
+              "cells": matrix, "max_fall_rate": max_fall_rate,
+              "worst_fall_rate": {lb: max(matrix[c][lb]["fall_rate"] for c in matrix) for lb in labels},
+              "provenance": provenance(st.hashes())}
+    out.mkdir(parents=True, exist_ok=True)
+    _heat_map(matrix, labels, out / "robustness.png")
+    write_json(out / "robustness.json", report)
+    write_atomic(out / "README.txt", "robustness.png: fall rate per cell (rows) and controller (columns), "
+                 "annotated with the fall rate and the mean number of steps walked.\n")
+    _print_table(matrix, labels)
+    if any(matrix[c][lb]["fall_rate"] > max_fall_rate for c in matrix for lb in labels):
+        raise typer.Exit(1)
+
+
+def _print_table(matrix: dict, labels: list[str]) -> None:
+    from rich.table import Table
+
+    table = Table(title="fall rate (mean steps)")
+    table.add_column("cell")
+    for lb in labels:
+        table.add_column(lb)
+    for cell, row in matrix.items():
+        table.add_row(cell, *(f"{row[lb]['fall_rate']:.2f} ({row[lb]['mean_steps']:.0f})" for lb in labels))
+    console.print(table)
+
+
+def _heat_map(matrix: dict, labels: list[str], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cells = list(matrix)
+    rate = np.array([[matrix[c][lb]["fall_rate"] for lb in labels] for c in cells])
+    fig, ax = plt.subplots(figsize=(2.2 + 1.8 * len(labels), 0.9 + 0.38 * len(cells)))
+    im = ax.imshow(rate, cmap="RdYlGn_r", vmin=0, vmax=1, aspect="auto")
+    for i, c in enumerate(cells):
+        for j, lb in enumerate(labels):
+            ax.text(j, i, f"{rate[i, j]:.1f} ({matrix[c][lb]['mean_steps']:.0f})", ha="center", va="center",
+                    fontsize=8)
+    ax.set_xticks(range(len(labels)), labels, fontsize=8)
+    ax.set_yticks(range(len(cells)), cells, fontsize=8)
+    ax.xaxis.tick_top()
+    fig.colorbar(im, ax=ax, label="fall rate")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

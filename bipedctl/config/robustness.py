@@ -1,0 +1,66 @@
+"""Robustness grid: the conditions (rows) every controller (column) is walked under."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, PositiveInt, ValidationError
+
+from bipedctl.config.contact import ContactSpec, MujocoContactSpec
+from bipedctl.config.loader import config_path, load_spec
+
+CONTACT_OF = {"compliant": ContactSpec, "mujoco": MujocoContactSpec}
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Cell(Strict):
+    """One condition: a simulator, its contact overrides and the uncertainty applied."""
+
+    name: str = Field(pattern=r"^[A-Za-z0-9_.+-]+$")
+    model: Literal["rigid", "compliant", "mujoco"]
+    contact: dict[str, float | str | list[float]] = {}  # overrides of the model's contact spec
+    disturbance: float = Field(0.0, ge=0)  # std of d[k] on the post-impact velocities [rad/s]
+    mass_error: float = Field(0.0, ge=0, lt=1)  # every link mass and inertia × U(1 − a, 1 + a), per trial
+    torque_limit: float | Literal["gait"] | None = None  # saturation [N m]; "gait": the gait's limit
+
+    def contact_spec(self) -> ContactSpec | MujocoContactSpec | None:
+        kind = CONTACT_OF.get(self.model)
+        if kind is None:
+            return None
+        return kind.model_validate(self.contact)
+
+
+class RobustnessGrid(Strict):
+    trials: PositiveInt = 10
+    steps: PositiveInt = 100
+    perturb: float = Field(0.01, ge=0)  # std of the initial velocity perturbation [rad/s]
+    seed: int = 0
+    cells: list[Cell] = Field(min_length=1)
+
+    def semantic_errors(self) -> list[tuple[str, str]]:
+        errs, names = [], set()
+        for i, c in enumerate(self.cells):
+            if c.name in names:
+                errs.append((f"cells[{i}].name", f"duplicate cell name {c.name!r}"))
+            names.add(c.name)
+            if c.contact and c.model == "rigid":
+                errs.append((f"cells[{i}].contact", "the rigid model has no contact parameters"))
+                continue
+            try:
+                c.contact_spec()
+            except ValidationError as exc:
+                err = exc.errors()[0]
+                key = ".".join(str(p) for p in err["loc"])
+                msg = "unknown key" if err["type"] == "extra_forbidden" else err["msg"]
+                errs.append((f"cells[{i}].contact.{key}".rstrip("."), msg))
+        return errs
+
+
+def load_grid(path: str | Path | None) -> RobustnessGrid:
+    """The grid at ``path``; with none, the shipped default."""
+    return load_spec(RobustnessGrid, path or config_path("robustness", "default"))
+

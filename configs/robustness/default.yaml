@@ -1,0 +1,29 @@
+# The default robustness matrix of `bipedctl robustness` (see bipedctl/config/robustness.py).
+# Every cell walks each controller `trials` times for `steps` steps from x* with the initial
+# velocities perturbed by N(0, perturb²) (the same seeds for every controller).
+trials: 10
+steps: 100
+perturb: 0.01
+seed: 0
+cells:
+  # rigid impacts, impact-velocity disturbances d[k] ~ N(0, σ²) after every L→R impact
+  - {name: rigid-d1e-3, model: rigid, disturbance: 1.0e-3}
+  - {name: rigid-d1e-2, model: rigid, disturbance: 1.0e-2}
+  # the project's compliant ground (Hunt–Crossley + LuGre), configs/contact/default.yaml and variations
+  - {name: compliant, model: compliant}
+  - {name: compliant-k1e6, model: compliant, contact: {stiffness: 1.0e6}}
+  - {name: compliant-k1e8, model: compliant, contact: {stiffness: 1.0e8}}
+  - {name: compliant-b2, model: compliant, contact: {damping: 2.0}}
+  - {name: compliant-b20, model: compliant, contact: {damping: 20.0}}
+  - {name: compliant-mu0.4, model: compliant, contact: {mu_static: 0.5, mu_coulomb: 0.4}}
+  - {name: compliant-mu1.0, model: compliant, contact: {mu_static: 1.2, mu_coulomb: 1.0}}
+  # MuJoCo soft contact at sphere feet: time constant (solref[0]), radius, friction
+  - {name: mujoco-1ms, model: mujoco, contact: {time_constant: 0.001, foot_radius: 0.01, friction: 1.0}}
+  - {name: mujoco-4ms, model: mujoco, contact: {time_constant: 0.004, foot_radius: 0.01, friction: 1.0}}
+  - {name: mujoco-20ms, model: mujoco, contact: {time_constant: 0.02, foot_radius: 0.01, friction: 1.0}}
+  - {name: mujoco-4ms-r2cm, model: mujoco, contact: {time_constant: 0.004, foot_radius: 0.02, friction: 1.0}}
+  - {name: mujoco-4ms-mu0.5, model: mujoco, contact: {time_constant: 0.004, foot_radius: 0.01, friction: 0.5}}
+  # model mismatch on rigid ground: link masses and inertias off by up to ±10% (the orbit and
+  # the law stay the design's); torque saturation at the gait's torque limit
+  - {name: mass-10pct, model: rigid, mass_error: 0.1}
+  - {name: saturation, model: rigid, torque_limit: gait, disturbance: 1.0e-3}

@@ -1,0 +1,101 @@
+"""The robustness matrix on the planar robot (a reduced grid), the model-error sampler, and
+bad grid files."""
+
+import json
+
+import numpy as np
+import pytest
+from test_pipeline_planar import STUDY
+from typer.testing import CliRunner
+
+from bipedctl.cli.design import controller_yaml
+from bipedctl.cli.main import app
+from bipedctl.cli.robustness import perturbed_robot
+from bipedctl.cli.study import Study
+from bipedctl.config.loader import config_path
+from bipedctl.config.robustness import load_grid
+from bipedctl.model import load_robot
+
+runner = CliRunner()
+
+GRID = """trials: 2
+steps: 6
+cells:
+  - {name: rigid-d1e-3, model: rigid, disturbance: 1.0e-3}
+  - {name: compliant-k1e8, model: compliant, contact: {stiffness: 1.0e8}}
+  - {name: mujoco-4ms, model: mujoco, contact: {time_constant: 0.004}}
+  - {name: mass-5pct, model: rigid, mass_error: 0.05}
+  - {name: saturation, model: rigid, torque_limit: gait}
+"""
+
+
+def test_matrix_on_the_planar_design(tmp_path, planar_design):
+    """Two columns (one controller twice under another name), five cells, two seeds each:
+    every cell summarized with its trials, same seeds in both columns."""
+    pytest.importorskip("mujoco")
+    design = planar_design(0.4, 15)
+    ctrl = tmp_path / "planar-design" / "controller.yaml"
+    ctrl.parent.mkdir()
+    ctrl.write_text(controller_yaml(Study.open(STUDY).layout, design.xi))
+    twin = tmp_path / "twin.yaml"
+    twin.write_text(ctrl.read_text())
+    grid = tmp_path / "grid.yaml"
+    grid.write_text(GRID)
+    out = tmp_path / "rob"
+    res = runner.invoke(app, ["robustness", str(STUDY), "--controller", str(ctrl), "--compare", str(twin),
+                              "--grid", str(grid), "--workers", "2", "--max-fall-rate", "1", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    rep = json.loads((out / "robustness.json").read_text())
+    assert list(rep["controllers"]) == ["planar-design", "twin"]
+    assert list(rep["cells"]) == ["rigid-d1e-3", "compliant-k1e8", "mujoco-4ms", "mass-5pct", "saturation"]
+    for name, row in rep["cells"].items():
+        a, b = row["planar-design"], row["twin"]
+        assert a["trials"] == 2 and [t["seed"] for t in a["runs"]] == [0, 1]
+        assert a["runs"] == b["runs"], name  # the same controller under the same seeds
+        assert 0 <= a["fall_rate"] <= 1 and a["mean_steps"] <= 6
+    assert rep["cells"]["compliant-k1e8"]["planar-design"]["parameters"]["contact"] == {"stiffness": 1e8}
+    assert (out / "robustness.png").stat().st_size > 1000
+    # the same run with the default threshold (0) exits 1 exactly when some cell fell
+    fell = any(row[c]["fall_rate"] > 0 for row in rep["cells"].values() for c in row)
+    res = runner.invoke(app, ["robustness", str(STUDY), "--controller", str(ctrl), "--grid", str(grid),
+                              "--trials", "1", "--out", str(tmp_path / "rob1")])
+    rep1 = json.loads((tmp_path / "rob1" / "robustness.json").read_text())
+    fell1 = any(row[c]["fall_rate"] > 0 for row in rep1["cells"].values() for c in row)
+    assert res.exit_code == (1 if fell1 else 0)
+    assert fell or not fell1
+
+
+def test_model_error_scales_every_link_within_bounds(rng):
+    spec = load_robot(config_path("robots", "biped3d"))
+    pert = perturbed_robot(spec, 0.1, rng)
+    for a, b in zip(spec.links, pert.links, strict=True):
+        assert 0.9 <= b.mass / a.mass <= 1.1
+        ratio = np.array(b.inertia)[np.nonzero(a.inertia)] / np.array(a.inertia)[np.nonzero(a.inertia)]
+        assert np.allclose(ratio, ratio[0]) and 0.9 <= ratio[0] <= 1.1
+    assert any(b.mass != a.mass for a, b in zip(spec.links, pert.links, strict=True))
+
+
+def test_default_grid_is_the_issues():
+    g = load_grid(None)
+    assert g.trials == 10 and g.steps == 100 and g.perturb == 0.01
+    models = [c.model for c in g.cells]
+    assert models.count("compliant") == 7 and models.count("mujoco") == 5
+
+
+@pytest.mark.parametrize("text, key", [
+    ("cells: []\n", "cells"),
+    ("cells:\n  - {name: a, model: soft}\n", "cells[0].model"),
+    ("cells:\n  - {name: a, model: rigid, contact: {stiffness: 1}}\n", "no contact parameters"),
+    ("cells:\n  - {name: a, model: compliant, contact: {stifness: 1.0e6}}\n", "cells[0].contact.stifness"),
+    ("cells:\n  - {name: a, model: mujoco, contact: {time_constant: -1}}\n", "cells[0].contact.time_constant"),
+    ("cells:\n  - {name: a, model: rigid}\n  - {name: a, model: rigid}\n", "duplicate cell name"),
+    ("trials: 0\ncells:\n  - {name: a, model: rigid}\n", "trials"),
+    ("cells: [\n", "invalid YAML"),
+])
+def test_bad_grid_exits_2_and_writes_nothing(tmp_path, text, key):
+    grid = tmp_path / "grid.yaml"
+    grid.write_text(text)
+    out = tmp_path / "out"
+    res = runner.invoke(app, ["robustness", str(STUDY), "--grid", str(grid), "--out", str(out)])
+    assert res.exit_code == 2 and key in res.output, res.output
+    assert "Traceback" not in res.output and not out.exists()
