@@ -47,3 +47,40 @@ class MatrixPlant:
         return cls(A0, sigma * rng.normal(size=(p, n, n)), rng.normal(size=(n, nd)) * 0.3,
                    sigma * 0.3 * rng.normal(size=(p, n, nd)), rng.normal(size=(nc, n)),
                    np.arange(p), qA=qA)
+
+
+def block_diagonal(blocks: list[np.ndarray]) -> np.ndarray:
+    """diag(M_1, …, M_m); each block may also carry a leading parameter axis (p, r, c)."""
+    lead = blocks[0].shape[:-2]
+    rows, cols = sum(b.shape[-2] for b in blocks), sum(b.shape[-1] for b in blocks)
+    out = np.zeros(lead + (rows, cols))
+    r = c = 0
+    for b in blocks:
+        out[..., r: r + b.shape[-2], c: c + b.shape[-1]] = b
+        r, c = r + b.shape[-2], c + b.shape[-1]
+    return out
+
+
+@dataclass
+class StackedPlant:
+    """Several models of one closed loop sharing ξ (e.g. the rigid stride map and those of
+    soft-contact simulators), as one plant: A = diag(A_j), B = diag(B_j), C = diag(C_j).
+
+    Then ρ(A) = max_j ρ(A_j) and ‖T_dc‖²_H2 = Σ_j ‖T_j‖²_H2, so the exponential step (25)
+    with this A gives one Δξ and one common margin µ with (1−µ)W − ÂWÂᵀ ⪰ 0 certifying every
+    model at once (a block-diagonal W, one W_j per model, is one of its solutions), and the
+    H2 step bounds the sum of the models' H2 norms. ``names`` label the models."""
+
+    plants: list
+    names: list[str]
+
+    @property
+    def free(self) -> np.ndarray:
+        return self.plants[0].free
+
+    def models(self, xi: np.ndarray) -> list[Linearization]:
+        return [p(xi) for p in self.plants]
+
+    def __call__(self, xi: np.ndarray) -> Linearization:
+        lins = self.models(xi)
+        return Linearization(*(block_diagonal([getattr(ln, k) for ln in lins]) for k in ("A", "B", "C", "dA", "dB")))

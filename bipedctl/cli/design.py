@@ -13,6 +13,7 @@ import yaml
 
 from bipedctl.bmi.certify import certify_exp, certify_h2
 from bipedctl.bmi.iterate import DesignResult, Evaluation, IterationRecord, design_exp, design_h2
+from bipedctl.bmi.linear import spectral_radius
 from bipedctl.cli.analyze import OutOpt, StudyArg, eigen_table
 from bipedctl.cli.common import console, handles_bad_input, write_atomic, write_json
 from bipedctl.cli.study import Study
@@ -74,7 +75,28 @@ def run_design(kind: str, study: Path | None, out: Path, start: Path | None, ove
     st = Study.open(study, start)
     t0 = time.perf_counter()
     orbit = st.orbit_or_exit()
-    plant = st.plant(orbit)
+    plant, pools = st.design_plant(orbit)
+    try:
+        _design(kind, st, orbit, plant, out, overrides, resume, certify, t0)
+    finally:
+        for pool in pools:
+            pool.close()
+
+
+def _models_report(plant, xi: np.ndarray) -> dict | None:
+    """ρ of every model of a stacked plant at ξ (None for the rigid map alone)."""
+    if not hasattr(plant, "models"):
+        return None
+    out = {}
+    for name, p, lin in zip(plant.names, plant.plants, plant.models(xi), strict=True):
+        out[name] = {"spectral_radius": spectral_radius(lin.A)}
+        if getattr(p, "last", None) is not None:
+            out[name]["fixed_point"] = p.last.__dict__
+    return out
+
+
+def _design(kind: str, st: Study, orbit, plant, out: Path, overrides: dict, resume: bool, certify: bool,
+            t0: float) -> None:
     xi0, history = st.layout.xi0.copy(), []
     ckpt = out / "checkpoint.json"
     if resume and ckpt.is_file():
@@ -113,7 +135,11 @@ def run_design(kind: str, study: Path | None, out: Path, start: Path | None, ove
     eigenvalue_plot(out / "eigenvalues.png", {"initial": np.linalg.eigvals(initial.A),
                                               "designed": np.linalg.eigvals(final.A)})
     write_atomic(out / "controller.yaml", controller_yaml(st.layout, res.xi))
+    models = {"initial": _models_report(plant, st.layout.xi0), "final": _models_report(plant, res.xi)}
+    if models["final"]:
+        console.print("models: " + ", ".join(f"{k} ρ {v['spectral_radius']:.4f}" for k, v in models["final"].items()))
     report = res.to_dict() | {"study": st.spec.name, "settings": cfg.model_dump(),
+                              "design_models": models if models["final"] else None,
                               "xi": st.layout.named(res.xi), "free": [st.layout.names[k] for k in plant.free],
                               "seconds": time.perf_counter() - t0,
                               "provenance": provenance(st.hashes())}

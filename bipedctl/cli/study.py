@@ -56,5 +56,24 @@ class Study:
         """The return map's linearizations with the study's H2 output."""
         return PoincarePlant(self.model, orbit, self.layout, output=self.spec.output)
 
+    def design_plant(self, orbit: Orbit):
+        """The plant the BMI designs on, and what to close afterwards: the rigid return map,
+        stacked with the measured stride maps of the study's ``design_models``."""
+        rigid = self.plant(orbit)
+        if not self.spec.design_models:
+            return rigid, []
+        from bipedctl.bmi.plants import StackedPlant
+        from bipedctl.config.contact import MujocoContactSpec
+        from bipedctl.poincare.measured import MeasuredPlant
+        from bipedctl.sim.mujoco_sim import ParallelStrides
+
+        rigid(self.layout.xi0)  # fixes the balanced chart every model shares
+        plants, pools = [rigid], []
+        for m in self.spec.design_models:
+            pool = ParallelStrides(self.model, orbit, self.layout, MujocoContactSpec.model_validate(m.contact))
+            pools.append(pool)
+            plants.append(MeasuredPlant(rigid, pool, step=m.fd_step, modes=m.modes))
+        return StackedPlant(plants, ["rigid", *(m.name for m in self.spec.design_models)]), pools
+
     def hashes(self) -> dict[str, str]:
         return {k: spec_hash(p) for k, p in self.paths.items() if p.suffix == ".yaml"}

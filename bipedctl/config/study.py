@@ -28,6 +28,19 @@ class H2Design(Strict):
     max_rho: float = Field(0.9, gt=0, le=1)  # stability margin kept by the H2 iterations
 
 
+class DesignModel(Strict):
+    """Another contact model the design must stabilize as well (DESIGN.md §3, "Robust design
+    across models"): its stride map, measured by finite differences around its own fixed
+    point, joins the rigid one in a stacked plant (one ξ, one margin for all models)."""
+
+    name: str = Field(pattern=r"^[A-Za-z0-9_.+-]+$")
+    model: Literal["mujoco"]
+    contact: dict[str, float | str | list[float]] = {}  # overrides of the MuJoCo contact spec
+    fd_step: float = Field(1e-2, gt=0, le=0.1)  # in the balanced chart: the walk's scale, above
+    # the map's small jumps (MuJoCo starts a contact at a time step: FD steps of 1e-4 see them)
+    modes: int | None = Field(6, ge=1)  # dominant modes of the model kept in the stacked BMI
+
+
 class StudySpec(Strict):
     name: str
     robot: str
@@ -39,6 +52,26 @@ class StudySpec(Strict):
     # H2 performance output c = C x: the COM velocity (the paper's) or the whole state
     output: Literal["com_velocity", "state"] = "com_velocity"
     orbit: str | None = Field(None, description="shipped orbit file (used when its hashes match)")
+    design_models: list[DesignModel] = []  # contact models designed for besides the rigid one
+
+    def semantic_errors(self) -> list[tuple[str, str]]:
+        from pydantic import ValidationError
+
+        from bipedctl.config.contact import MujocoContactSpec
+
+        errs, names = [], set()
+        for i, m in enumerate(self.design_models):
+            if m.name in names:
+                errs.append((f"design_models[{i}].name", f"duplicate model name {m.name!r}"))
+            names.add(m.name)
+            try:
+                MujocoContactSpec.model_validate(m.contact)
+            except ValidationError as exc:
+                err = exc.errors()[0]
+                key = ".".join(str(p) for p in err["loc"])
+                msg = "unknown key" if err["type"] == "extra_forbidden" else err["msg"]
+                errs.append((f"design_models[{i}].contact.{key}".rstrip("."), msg))
+        return errs
 
 
 def load_study(path: str | Path | None) -> tuple[StudySpec, Path]:

@@ -14,12 +14,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from xml.sax.saxutils import quoteattr
 
+import casadi as cs
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from bipedctl.config.contact import MujocoContactSpec
 from bipedctl.config.robot import RobotSpec
-from bipedctl.model.kinematics import AXIS_INDEX
+from bipedctl.model.kinematics import AXIS_INDEX, axis_rotation
 
 FOOT_GEOM = {"right": "right_foot", "left": "left_foot"}
 
@@ -87,6 +88,26 @@ class BaseMap:
         rates = np.linalg.solve(self._rate_matrix(angles), qvel[3:6])
         return (np.concatenate([qpos[:3][rows], angles, qpos[7:]]),
                 np.concatenate([qvel[:3][rows], rates, qvel[6:]]))
+
+    def from_mujoco_function(self, n_joints: int) -> cs.Function:
+        """``from_mujoco`` as one CasADi function (qpos, qvel) → (q_e, q̇_e), for hot loops:
+        for distinct axes (i, j, k) with parity ε, R = R_i(φ1) R_j(φ2) R_k(φ3) gives
+        φ2 = asin(ε R_ik), φ1 = atan2(−ε R_jk, R_kk), φ3 = atan2(−ε R_ij, R_ii)."""
+        qpos, qvel = cs.SX.sym("qpos", 7 + n_joints), cs.SX.sym("qvel", 6 + n_joints)
+        w, x, y, z = (qpos[3 + k] for k in range(4))
+        R = cs.vertcat(cs.horzcat(1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
+                       cs.horzcat(2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
+                       cs.horzcat(2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)))
+        i, j, k = ("XYZ".index(a) for a in self.sequence)
+        eps = 1.0 if (j - i) % 3 == 1 else -1.0
+        phi = cs.vertcat(cs.atan2(-eps * R[j, k], R[k, k]), cs.asin(eps * R[i, k]), cs.atan2(-eps * R[i, j], R[i, i]))
+        angles = cs.DM(self.signs) * phi
+        rot = [axis_rotation(a, t) for a, t in zip(self.axes, cs.vertsplit(angles), strict=True)]
+        E = cs.horzcat((rot[1] @ rot[2]).T @ cs.DM(self.axes[0]), rot[2].T @ cs.DM(self.axes[1]), cs.DM(self.axes[2]))
+        rows = list(self.translation_rows)
+        qe = cs.vertcat(qpos[rows], angles, qpos[7:])
+        qde = cs.vertcat(qvel[rows], cs.solve(E, qvel[3:6]), qvel[6:])
+        return cs.Function("from_mujoco", [qpos, qvel], [qe, qde])
 
     def velocity_map(self, angles: np.ndarray) -> np.ndarray:
         """T with qvel = T q̇_e (so M_e = Tᵀ M_mujoco T)."""

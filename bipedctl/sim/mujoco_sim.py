@@ -51,6 +51,7 @@ class MujocoSimulator:
         self.n, self.nt, self.ne = model.n, model.n_translation, model.n_ext
         self.free = uses_free_joint(model.spec)
         self.base_map = BaseMap.of(model.spec) if self.free else None
+        self._from_mujoco = Buffered(self.base_map.from_mujoco_function(self.n - 3)) if self.free else None
         laws = laws or {s: PhaseLaw(model, orbit, layout, s, xi, c.torque_limit).fn for s in ("R", "L")}
         self.laws = {s: Buffered(f) for s, f in laws.items()}
         self.feet = [mj.mj_name2id(self.mj, mj.mjtObj.mjOBJ_GEOM, FOOT_GEOM[s]) for s in ("right", "left")]
@@ -82,7 +83,8 @@ class MujocoSimulator:
     def extended(self) -> tuple[np.ndarray, np.ndarray]:
         d = self.data
         if self.free:
-            return self.base_map.from_mujoco(d.qpos, d.qvel)
+            qe, qde = self._from_mujoco(d.qpos, d.qvel)
+            return qe, qde
         return d.qpos.copy(), d.qvel.copy()
 
     def initial_state(self, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -150,3 +152,123 @@ class MujocoSimulator:
         extras = {"max_penetration": max_pen, "stride_change": change, "switch_times": np.array(sw.history)}
         return SimulationResult(sw.done, reason != "completed", reason, samples, dist, dv, log.times, log.states,
                                 log.stances, extras, log.bases)
+
+
+class Fell(RuntimeError):
+    """A stride of the return map did not complete (the robot fell)."""
+
+
+class MujocoStrideMap:
+    """The return map of the MuJoCo closed loop on its own touchdown section, for finite
+    differences: x⁻ (pinned, the right foot down, the left foot's sphere just touching the
+    floor) ↦ the state at the next such touchdown.
+
+    To make the map continuous in x, the law is evaluated at every physics step, a stance
+    switch happens inside the step where the swing foot's force crosses the threshold (the
+    control of that step blends the two laws by the fraction of the step after the
+    crossing, found by interpolating the force), and the section crossing is interpolated.
+    What stays discrete is MuJoCo's own time stepping (a contact starts at a step)."""
+
+    def __init__(self, sim: MujocoSimulator) -> None:
+        self.sim = sim
+        mj = sim.mujoco
+        self.radius = float(sim.mj.geom_size[sim.feet[0]][0])
+        self.dt = float(sim.mj.opt.timestep)
+        self.threshold = sim.contact.switch_force * sim.weight
+        self.T = sim.orbit.T
+        self._mj = mj
+
+    def place(self, x: np.ndarray) -> None:
+        """Put the robot in pinned state x (right foot down) at the height where the left
+        foot's sphere just touches the floor: the section's own condition."""
+        sim = self.sim
+        qe, qde = sim.initial_state(x)
+        sim.set_extended(qe, qde)
+        qe = qe.copy()
+        # 1 nm above the floor: the first step, not the placement, starts the contact
+        qe[sim.nt - 1] -= sim.data.geom_xpos[sim.feet[1]][2] - self.radius - 1e-9
+        sim.set_extended(qe, qde)
+
+    def stride(self, x: np.ndarray, max_time: float | None = None) -> np.ndarray:
+        sim, mj, d, n, nt = self.sim, self._mj, self.sim.data, self.sim.n, self.sim.nt
+        self.place(x)
+        stance, t, t_switch, switches = "R", 0.0, -np.inf, 0  # the left foot touches down at t = 0
+        max_time = max_time or 3 * self.T
+        qe, qde = sim.extended()
+        xk = np.concatenate([qe[nt:], qde[nt:]])
+        forces, height, x_prev = np.zeros(2), np.inf, xk
+        # MuJoCo's step reports the contact forces and geometry of the state it starts from:
+        # a threshold crossing seen in the step from x_k is switched inside that step (one
+        # step late, consistently), and a section crossing lies between x_{k-1} and x_k
+        while t < max_time:
+            u = sim.laws[stance](xk)[0]
+            saved = (d.qpos.copy(), d.qvel.copy(), d.qacc_warmstart.copy(), d.time)
+            d.ctrl[:] = u
+            mj.mj_step(sim.mj, d)
+            new_forces = sim.normal_forces()
+            k = 1 if stance == "R" else 0  # the swing foot
+            if t - t_switch > 0.4 * self.T and new_forces[k] > self.threshold >= forces[k]:
+                alpha = (new_forces[k] - self.threshold) / (new_forces[k] - forces[k])
+                other = "L" if stance == "R" else "R"
+                d.qpos[:], d.qvel[:], d.qacc_warmstart[:], d.time = saved
+                d.ctrl[:] = (1 - alpha) * u + alpha * sim.laws[other](xk)[0]
+                mj.mj_step(sim.mj, d)
+                new_forces = sim.normal_forces()
+                stance, t_switch, switches = other, t + (1 - alpha) * self.dt, switches + 1
+            t += self.dt
+            qe, qde = sim.extended()
+            if not np.all(np.isfinite(qde)) or qe[nt - 1] < sim.min_hip_height:
+                raise Fell("the robot fell within the stride")
+            x_new = np.concatenate([qe[nt:], qde[nt:]])
+            new_height = d.geom_xpos[sim.feet[1]][2] - self.radius  # of x_k
+            if switches >= 2 and new_height <= 0 < height:
+                beta = height / (height - new_height)
+                return x_prev + beta * (xk - x_prev)
+            x_prev, xk, forces, height = xk, x_new, new_forces, new_height
+        raise Fell("no touchdown within the time limit")
+
+
+_WORKER: dict = {}
+
+
+def _init_worker(model, orbit, layout, contact) -> None:
+    _WORKER.update(model=model, orbit=orbit, layout=layout, contact=contact, key=None, map=None)
+
+
+def _worker_strides(args) -> list[np.ndarray | None]:
+    xi, states = args
+    key = np.asarray(xi).tobytes()
+    if _WORKER["key"] != key:  # a new controller: rebuild the laws
+        sim = MujocoSimulator(_WORKER["model"], _WORKER["orbit"], _WORKER["layout"], xi, _WORKER["contact"])
+        _WORKER.update(key=key, map=MujocoStrideMap(sim))
+    out = []
+    for x in states:
+        try:
+            out.append(_WORKER["map"].stride(x))
+        except Fell:
+            out.append(None)
+    return out
+
+
+class ParallelStrides:
+    """ξ, [x] ↦ [P_mujoco(x) or None (fell)] over a pool of processes, each holding its own
+    MuJoCo model: the columns of a finite-difference Jacobian are independent strides."""
+
+    def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout,
+                 contact: MujocoContactSpec, workers: int = 2) -> None:
+        from concurrent.futures import ProcessPoolExecutor
+
+        import_mujoco()
+        self.workers = workers
+        self.pool = ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(model, orbit, layout, contact))
+
+    def __call__(self, xi: np.ndarray, states: list[np.ndarray]) -> list[np.ndarray | None]:
+        chunks = [states[k:: self.workers] for k in range(self.workers)]
+        parts = list(self.pool.map(_worker_strides, [(xi, c) for c in chunks]))
+        out: list = [None] * len(states)
+        for k, part in enumerate(parts):
+            out[k:: self.workers] = part
+        return out
+
+    def close(self) -> None:
+        self.pool.shutdown(cancel_futures=True)

@@ -1,0 +1,105 @@
+"""The exponential step solved directly: BFGS with a weak-Wolfe line search on the true step
+objective of the linearized model,
+
+    f(Δξ) = −w (1 − ρ(Â(Δξ))²) + ‖Δξ‖²,   Â(Δξ) = A + Σ_k Δξ_k ∂A/∂ξ_k,
+
+the objective the Cholesky NLP of (25)-(28) bounds (Lemma 1: at the BMI's optimum
+√(1−µ*) = ρ(Â(Δξ*)) and η* = ‖Δξ*‖²). ρ is not smooth where the dominant eigenvalues
+coalesce, but it is differentiable almost everywhere, with
+∂|λ|/∂ξ_k = Re(λ̄/|λ| · uᴴ A_k v / uᴴ v) (u, v the left and right eigenvectors of the
+dominant λ); BFGS with a weak-Wolfe line search handles such functions where a strong-Wolfe
+search (scipy's) stops early (DESIGN.md §3, the nonsmooth baseline). It needs no
+certificate W and costs milliseconds on plain matrices, which keeps stacked multi-model
+plants (n = 20–40) tractable, where one Cholesky NLP step took minutes.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.linalg import eig, solve_discrete_lyapunov
+
+from bipedctl.bmi.linear import Linearization, spectral_radius
+from bipedctl.bmi.steps import StepResult
+
+
+def radius_and_gradient(lin: Linearization, dxi: np.ndarray) -> tuple[float, np.ndarray]:
+    """ρ(Â(Δξ)) and its gradient in Δξ (at the dominant eigenvalue)."""
+    A = lin.A_hat(dxi)
+    lam, left, right = eig(A, left=True, right=True)
+    k = int(np.argmax(np.abs(lam)))
+    u, v, lk = left[:, k], right[:, k], lam[k]
+    r = float(abs(lk))
+    if r == 0:
+        return 0.0, np.zeros(lin.p)
+    # uᴴ A_k v for every k: contract the sensitivities once
+    num = np.einsum("i,pij,j->p", u.conj(), lin.dA, v)
+    grad = np.real(np.conj(lk) / r * num / (u.conj() @ v))
+    return r, grad
+
+
+def _wolfe(f, x, fx, gx, d, c1=1e-4, c2=0.9, max_iter=40):
+    """Weak-Wolfe bracketing/bisection (Lewis & Overton): t with sufficient decrease and
+    gᵀd ≥ c2 g0ᵀd; returns (t, f, g) or None."""
+    lo, hi, t = 0.0, np.inf, 1.0
+    slope = gx @ d
+    for _ in range(max_iter):
+        ft, gt = f(x + t * d)
+        if not np.isfinite(ft) or ft > fx + c1 * t * slope:
+            hi = t
+        elif gt @ d < c2 * slope:
+            lo = t
+        else:
+            return t, ft, gt
+        t = 2 * lo if hi == np.inf else 0.5 * (lo + hi)
+    return (lo, *f(x + lo * d)) if lo > 0 else None
+
+
+class NonsmoothExpStep:
+    """Drop-in for :class:`ExpStepSolver` in :func:`design_exp` (same ``solve``)."""
+
+    def __init__(self, w: float = 0.1, max_iter: int = 300, tol: float = 1e-10) -> None:
+        self.w, self.max_iter, self.tol = w, max_iter, tol
+
+    def solve(self, lin: Linearization, dxi0: np.ndarray | None = None, w: float | None = None,
+              scaled_regularization: bool = False) -> StepResult:
+        w = self.w if w is None else w
+        t0 = time.perf_counter()
+
+        def f(z):
+            r, g = radius_and_gradient(lin, z)
+            return -w * (1 - r**2) + z @ z, 2 * w * r * g + 2 * z
+
+        x = np.zeros(lin.p) if dxi0 is None else np.asarray(dxi0, dtype=float).copy()
+        fx, gx = f(x)
+        H = np.eye(lin.p) / max(1.0, np.linalg.norm(gx))
+        status, it = "maximum iterations", 0
+        for it in range(1, self.max_iter + 1):
+            d = -H @ gx
+            if gx @ d >= 0:  # lost descent (nonsmooth point): restart from the gradient
+                H = np.eye(lin.p) / max(1.0, np.linalg.norm(gx))
+                d = -H @ gx
+            found = _wolfe(f, x, fx, gx, d)
+            if found is None:
+                status = "line search failed (a local minimum of the nonsmooth objective)"
+                break
+            t, fn, gn = found
+            s, y = t * d, gn - gx
+            x, improvement, fx, gx = x + s, fx - fn, fn, gn
+            sy = s @ y
+            if sy > 1e-16:
+                rho = 1.0 / sy
+                V = np.eye(lin.p) - rho * np.outer(s, y)
+                H = V @ H @ V.T + rho * np.outer(s, s)
+            if improvement < self.tol * max(1.0, abs(fx)):
+                status = "converged"
+                break
+        rho_hat = spectral_radius(lin.A_hat(x))
+        W = np.eye(lin.n)
+        if rho_hat < 1:  # a certificate at the achieved margin: (1−µ)W − ÂWÂᵀ = I scaled
+            Ah = lin.A_hat(x) / np.sqrt(min(1.0, rho_hat**2 + 1e-6))
+            if spectral_radius(Ah) < 1:
+                W = solve_discrete_lyapunov(Ah, np.eye(lin.n))
+        return StepResult(x, 1 - rho_hat**2, float(x @ x), W, f"BFGS {status}", status == "converged", it,
+                          time.perf_counter() - t0, rho_hat, float(fx))

@@ -1,0 +1,151 @@
+"""The stride map of another contact model (a soft-contact simulator) as a plant of the BMI.
+
+The gait was designed on rigid impacts, so on soft ground its orbit is not invariant in ξ:
+the simulator walks a nearby cycle whose fixed point x*_j(ξ) moves with ξ (DESIGN.md §3,
+"Robust design across models"). This module uses the first implementation DESIGN.md
+allows: finite differences of the simulator's own stride map around its own fixed point.
+
+* A_j(ξ) = ∂P_j/∂x at x*_j(ξ), by central differences in the rigid plant's balanced chart
+  of S (x = x_ref + U D z; the result projected along the rigid orbit's end velocity, as
+  the rigid A is), so that A_j and the rigid A are blocks of one stacked plant.
+* x*_j(ξ) by a damped Newton iteration on z ↦ P_j(z) − z with that Jacobian, warm-started
+  from the previous ξ's fixed point.
+* The sensitivities are the rigid plant's: ∂A_j/∂ξ_k ≈ ∂A/∂ξ_k (the soft map differs from
+  the rigid one mostly at the touchdown, which ξ hardly affects; the single-support flows
+  that ξ acts on are the same). The BMI judges every step by the *measured* A_j at the new
+  ξ, so this approximation can slow a step down but not let a bad one through.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from scipy.linalg import schur, solve_sylvester
+
+from bipedctl.bmi.linear import Linearization, spectral_radius
+from bipedctl.poincare.stride import PoincarePlant
+
+Strides = Callable[[np.ndarray, list[np.ndarray]], list[np.ndarray | None]]
+
+
+@dataclass
+class FixedPointReport:
+    residual: float  # ‖P_j(x) − x‖ in the balanced chart at the returned point
+    distance: float  # ‖x*_j − x*‖ in the balanced chart (how far the soft cycle sits)
+    newton_iterations: int
+    strides: int  # simulated strides this evaluation
+    spectral_radius: float
+
+
+@dataclass
+class MeasuredPlant:
+    """ξ ↦ Linearization(A_j, B, C, ∂A/∂ξ, ∂B/∂ξ) of a simulator's stride map ``strides``
+    (ξ, [x⁻] ↦ [next x⁻ or None when the robot fell]), B, C and the sensitivities the
+    rigid plant's. A stride that falls makes A_j NaN: the BMI's backtracking rejects it."""
+
+    rigid: PoincarePlant
+    strides: Strides
+    step: float = 1e-3  # finite-difference step in the balanced chart
+    modes: int | None = 6  # keep the dominant invariant subspace of A_j (None: all of A_j)
+    newton: int = 4
+    tol: float = 1e-6
+    last: FixedPointReport | None = None
+    _x_ref: np.ndarray | None = None
+    _cache: dict = field(default_factory=dict)
+
+    @property
+    def free(self) -> np.ndarray:
+        return self.rigid.free
+
+    def _chart(self):
+        """U, D and the projection along the flow (the rigid plant's, set by its first call)."""
+        return self.rigid.chart, self.rigid._balance, self.rigid.phases["R"].projection
+
+    def _jacobian(self, xi, x_ref, z, U, d, Pv):
+        """g(z) and ∂g/∂z by central differences; g(z) = D⁻¹Uᵀ P_v (P_j(x_ref + U D z) − x_ref)."""
+        m = len(z)
+        E = self.step * np.eye(m)
+        pts = [z] + [z + e for e in E] + [z - e for e in E]
+        ys = self.strides(xi, [x_ref + U @ (d * p) for p in pts])
+        if any(y is None for y in ys):
+            return None, None
+        g = [(U.T @ (Pv @ (y - x_ref))) / d for y in ys]
+        J = np.column_stack([(g[1 + k] - g[1 + m + k]) / (2 * self.step) for k in range(m)])
+        return g[0], J
+
+    def __call__(self, xi: np.ndarray) -> Linearization:
+        key = np.asarray(xi).tobytes()
+        if key in self._cache:
+            return self._cache[key]
+        lin = self.rigid(xi)
+        U, d, Pv = self._chart()
+        x_ref = (self._x_ref if self._x_ref is not None else self.rigid.x_star).copy()
+        z = np.zeros(U.shape[1])
+        g, J = self._jacobian(xi, x_ref, z, U, d, Pv)
+        strides, it = 2 * len(z) + 1, 0
+        if g is None:
+            return self._store(key, lin, None, FixedPointReport(np.inf, np.nan, 0, strides, np.inf))
+        r = g - z
+        for it in range(1, self.newton + 1):  # damped Newton (chord: the Jacobian is kept)
+            if np.linalg.norm(r) < self.tol:
+                break
+            dz = -np.linalg.solve(J - np.eye(len(z)), r)
+            for frac in (1.0, 0.5, 0.25):
+                zn = z + frac * dz
+                (y,) = self.strides(xi, [x_ref + U @ (d * zn)])
+                strides += 1
+                if y is not None:
+                    rn = (U.T @ (Pv @ (y - x_ref))) / d - zn
+                    if np.linalg.norm(rn) < np.linalg.norm(r):
+                        z, r = zn, rn
+                        break
+            else:
+                break
+        if np.linalg.norm(z) > 10 * self.step:  # moved: the Jacobian at the fixed point itself
+            x_ref = x_ref + U @ (d * z)
+            z = np.zeros_like(z)
+            g, J2 = self._jacobian(xi, x_ref, z, U, d, Pv)
+            strides += 2 * len(z) + 1
+            if g is not None:
+                J, r = J2, g - z
+        self._x_ref = x_ref + U @ (d * z)
+        dist = float(np.linalg.norm(U.T @ (Pv @ (self._x_ref - self.rigid.x_star)) / d))
+        rep = FixedPointReport(float(np.linalg.norm(r)), dist, it, strides, spectral_radius(J))
+        return self._store(key, lin, J, rep)
+
+    def _store(self, key, lin: Linearization, J, rep: FixedPointReport) -> Linearization:
+        if J is None:
+            k = self.modes or lin.n
+            nan = np.full((k, k), np.nan)
+            out = Linearization(nan, np.full((k, lin.B.shape[1]), np.nan), np.zeros((lin.C.shape[0], k)),
+                                np.zeros((lin.p, k, k)), np.zeros((lin.p, k, lin.B.shape[1])))
+        elif self.modes is None:
+            out = Linearization(J, lin.B, lin.C, lin.dA, lin.dB)
+        else:
+            out = dominant_part(Linearization(J, lin.B, lin.C, lin.dA, lin.dB), self.modes)
+        self.last = rep
+        if len(self._cache) > 8:
+            self._cache.clear()
+        self._cache[key] = out
+        return out
+
+
+def dominant_part(lin: Linearization, k: int) -> Linearization:
+    """The model restricted to the invariant subspace of A's k largest eigenvalues (k + 1 if
+    the k-th is one of a complex pair): with the sorted real Schur form A = Z T Zᵀ and
+    T11 X − X T22 = −T12, the right basis is Z1 and the left one Z1 − Z2 Xᵀ, so the reduced
+    A is T11 (the same dominant eigenvalues) and the reduced ∂A/∂ξ_k gives them their
+    first-order perturbation. Keeps the stacked BMI small (a step at n = 34 took minutes)."""
+    ev = np.linalg.eigvals(lin.A)
+    mags = np.sort(np.abs(ev))[::-1]
+    if k >= len(ev):
+        return lin
+    cut = 0.5 * (mags[k - 1] + mags[k]) if mags[k - 1] > mags[k] * (1 + 1e-9) else mags[k] * (1 - 1e-9)
+    T, Z, m = schur(lin.A, output="real", sort=lambda re, im: np.hypot(re, im) > cut)
+    X = solve_sylvester(T[:m, :m], -T[m:, m:], -T[:m, m:])
+    right, left = Z[:, :m], Z[:, :m] - Z[:, m:] @ X.T
+    return Linearization(T[:m, :m], left.T @ lin.B, lin.C @ right, np.einsum("xi,pxy,yj->pij", left, lin.dA, right),
+                         np.einsum("xi,pxd->pid", left, lin.dB))

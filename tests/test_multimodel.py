@@ -1,0 +1,77 @@
+"""Design across models: the stacked plant (one ξ, one margin for several stride maps), the
+dominant-mode reduction that keeps it small, and the measured plant's chart conventions
+checked on a simulator whose answer is known (the rigid production map itself)."""
+
+import numpy as np
+import pytest
+
+from bipedctl.bmi import design_exp, h2_norm, spectral_radius
+from bipedctl.bmi.plants import MatrixPlant, StackedPlant, block_diagonal
+from bipedctl.poincare.measured import MeasuredPlant, dominant_part
+
+
+def _pair(seed=0):
+    a = MatrixPlant.random(6, 12, rho=1.3, seed=seed)
+    b = MatrixPlant.random(5, 12, rho=1.1, seed=seed + 1)
+    return a, b
+
+
+def test_stacked_plant_is_block_diagonal(rng):
+    a, b = _pair()
+    st = StackedPlant([a, b], ["a", "b"])
+    xi = 0.1 * rng.normal(size=12)
+    la, lb, ls = a(xi), b(xi), st(xi)
+    assert spectral_radius(ls.A) == pytest.approx(max(spectral_radius(la.A), spectral_radius(lb.A)), rel=1e-12)
+    np.testing.assert_array_equal(ls.dA[:, :6, :6], la.dA)
+    np.testing.assert_array_equal(ls.dA[:, 6:, 6:], lb.dA)
+    assert not ls.dA[:, :6, 6:].any() and not ls.B[:6, la.B.shape[1]:].any()
+    small = StackedPlant([MatrixPlant.random(6, 12, rho=0.8, seed=5), MatrixPlant.random(5, 12, rho=0.7, seed=6)],
+                         ["a", "b"])
+    ls, parts = small(xi), small.models(xi)
+    assert h2_norm(ls.A, ls.B, ls.C) ** 2 == pytest.approx(sum(h2_norm(p.A, p.B, p.C) ** 2 for p in parts), rel=1e-9)
+    assert block_diagonal([np.ones((2, 3, 3)), np.ones((2, 1, 2))]).shape == (2, 4, 5)
+
+
+def test_exp_design_on_a_stack_stabilizes_every_model():
+    """One ξ for two unstable models: the design ends below the target for both."""
+    a, b = _pair(3)
+    st = StackedPlant([a, b], ["a", "b"])
+    res = design_exp(st, np.zeros(12), w=1.0, max_iter=15, target_rho=0.9)
+    assert res.status == "converged", res.reason
+    assert all(spectral_radius(m.A) < 0.9 for m in st.models(res.xi))
+
+
+def test_dominant_part_keeps_the_dominant_eigenvalues_and_their_first_order_motion(rng):
+    lin = MatrixPlant.random(17, 10, rho=1.5, seed=3)(np.zeros(10))
+    red = dominant_part(lin, 5)  # the 5th is one of a complex pair: 6 are kept, or 5 if real
+    full = sorted(np.linalg.eigvals(lin.A), key=lambda z: -abs(z))[: red.n]
+    np.testing.assert_allclose(sorted(np.abs(np.linalg.eigvals(red.A))), sorted(np.abs(full)), rtol=1e-10)
+    d, t = rng.normal(size=10), 1e-5
+    moved = sorted(np.linalg.eigvals(lin.A_hat(t * d)), key=lambda z: -abs(z))[: red.n]
+    pred = sorted(np.linalg.eigvals(red.A_hat(t * d)), key=lambda z: -abs(z))
+    # first-order exact: the reduced model's error is O(t²), the motion itself O(t)
+    assert np.abs(np.array(moved) - np.array(pred)).max() < 1e-3 * np.abs(np.array(moved) - np.array(full)).max()
+
+
+def test_measured_plant_recovers_the_rigid_jacobian(planar_plant, study):
+    """Fed the rigid production map as its 'simulator', the measured plant finds the rigid
+    fixed point (residual ~0) and, by central differences, the rigid A in the same chart."""
+    xi = study.layout.xi0
+    lin = planar_plant(xi)
+
+    def strides(x_xi, states):
+        return [planar_plant.stride(x, x_xi) for x in states]
+
+    mp = MeasuredPlant(planar_plant, strides, step=1e-4, modes=None)
+    got = mp(xi)
+    assert mp.last.residual < 1e-6 and mp.last.distance < 1e-6
+    np.testing.assert_allclose(got.A, lin.A, atol=5e-3 * np.abs(lin.A).max())  # FD truncation: 1.5e-3
+    assert spectral_radius(mp(xi).A) == pytest.approx(spectral_radius(lin.A), rel=1e-4)  # cached; FD: 3.5e-5
+    red = MeasuredPlant(planar_plant, strides, step=1e-4, modes=2)(xi)
+    assert red.n in (2, 3) and spectral_radius(red.A) == pytest.approx(spectral_radius(lin.A), rel=1e-4)
+
+
+def test_a_falling_stride_makes_the_model_unusable(planar_plant, study):
+    mp = MeasuredPlant(planar_plant, lambda xi, xs: [None for _ in xs], modes=3)
+    lin = mp(study.layout.xi0)
+    assert lin.A.shape == (3, 3) and np.isnan(lin.A).all() and mp.last.residual == np.inf
