@@ -75,7 +75,7 @@ class NonsmoothExpStep:
         fx, gx = f(x)
         H = np.eye(lin.p) / max(1.0, np.linalg.norm(gx))
         status, it = "maximum iterations", 0
-        for it in range(1, self.max_iter + 1):
+        for it in range(1, self.max_iter + 1):  # noqa: B007  (it is reported)
             d = -H @ gx
             if gx @ d >= 0:  # lost descent (nonsmooth point): restart from the gradient
                 H = np.eye(lin.p) / max(1.0, np.linalg.norm(gx))

@@ -22,7 +22,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-
 from scipy.linalg import schur, solve_sylvester
 
 from bipedctl.bmi.linear import Linearization, spectral_radius
@@ -89,7 +88,7 @@ class MeasuredPlant:
         if g is None:
             return self._store(key, lin, None, FixedPointReport(np.inf, np.nan, 0, strides, np.inf))
         r = g - z
-        for it in range(1, self.newton + 1):  # damped Newton (chord: the Jacobian is kept)
+        for it in range(1, self.newton + 1):  # noqa: B007  damped Newton (chord: the Jacobian is kept)
             if np.linalg.norm(r) < self.tol:
                 break
             dz = -np.linalg.solve(J - np.eye(len(z)), r)

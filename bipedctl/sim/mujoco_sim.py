@@ -190,7 +190,7 @@ class MujocoStrideMap:
         sim.set_extended(qe, qde)
 
     def stride(self, x: np.ndarray, max_time: float | None = None) -> np.ndarray:
-        sim, mj, d, n, nt = self.sim, self._mj, self.sim.data, self.sim.n, self.sim.nt
+        sim, mj, d, nt = self.sim, self._mj, self.sim.data, self.sim.nt
         self.place(x)
         stance, t, t_switch, switches = "R", 0.0, -np.inf, 0  # the left foot touches down at t = 0
         max_time = max_time or 3 * self.T
