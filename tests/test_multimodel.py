@@ -75,3 +75,88 @@ def test_a_falling_stride_makes_the_model_unusable(planar_plant, study):
     mp = MeasuredPlant(planar_plant, lambda xi, xs: [None for _ in xs], modes=3)
     lin = mp(study.layout.xi0)
     assert lin.A.shape == (3, 3) and np.isnan(lin.A).all() and mp.last.residual == np.inf
+
+
+# -- the nonsmooth exp step ------------------------------------------------------------------
+
+
+def test_nonsmooth_step_gradient_matches_finite_differences(rng):
+    from bipedctl.bmi.nonsmooth import radius_and_gradient
+
+    lin = MatrixPlant.random(9, 14, rho=1.4, seed=2)(np.zeros(14))
+    z = 0.05 * rng.normal(size=14)
+    _, g = radius_and_gradient(lin, z)
+    h = 1e-6
+    fd = np.array([(radius_and_gradient(lin, z + h * e)[0] - radius_and_gradient(lin, z - h * e)[0]) / (2 * h)
+                   for e in np.eye(14)])
+    np.testing.assert_allclose(g, fd, atol=1e-7 * max(1, np.abs(g).max()))
+
+
+@pytest.mark.parametrize("a, da, w", [(1.7, 0.8, 0.1), (1.2, -2.0, 5.0), (0.9, 0.3, 1.0)])
+def test_nonsmooth_step_reproduces_theorem_1(a, da, w):
+    """n = 1: the global step (41) Δξ = −w a a′ / (w a′² + 1)."""
+    from bipedctl.bmi import theorem1_step
+    from bipedctl.bmi.linear import Linearization
+    from bipedctl.bmi.nonsmooth import NonsmoothExpStep
+
+    lin = Linearization(np.array([[a]]), np.ones((1, 1)), np.ones((1, 1)), np.array([[[da]]]), np.zeros((1, 1, 1)))
+    step = NonsmoothExpStep(w=w).solve(lin)
+    assert step.dxi[0] == pytest.approx(theorem1_step(a, da, w), rel=1e-6, abs=1e-9)
+    assert step.rho_hat == pytest.approx(abs(a + da * step.dxi[0]), rel=1e-12)
+
+
+def test_design_with_nonsmooth_steps_reaches_the_target():
+    from bipedctl.bmi.nonsmooth import NonsmoothExpStep
+
+    for seed in range(3):
+        p = MatrixPlant.random(17, 78, rho=1.7, seed=seed)
+        res = design_exp(p, np.zeros(78), w=5.0, max_iter=30, target_rho=0.65, solver=NonsmoothExpStep(w=5.0))
+        assert res.status == "converged" and res.final.spectral_radius < 0.65
+
+
+# -- H2 with measured mismatch channels ---------------------------------------------------------
+
+
+def test_matched_channels_and_rounds(planar_plant, study):
+    from bipedctl.bmi.iterate import design_h2_rounds
+    from bipedctl.poincare.measured import MatchedChannels, touchdown_mismatch
+
+    xi = study.layout.xi0
+    # the rigid production map as the 'other model': no mismatch (x* is its fixed point)
+    same = touchdown_mismatch(planar_plant, lambda x_xi, xs: [planar_plant.stride(x, x_xi) for x in xs], xi)
+    assert np.linalg.norm(same) < 1e-8
+    E = np.ones((planar_plant.chart.shape[1], 2))
+    mc = MatchedChannels(planar_plant, E)
+    lin, base = mc(xi), planar_plant(xi)
+    np.testing.assert_array_equal(lin.B[:, -2:], E)
+    assert lin.dB.shape == (base.p, base.n, base.B.shape[1] + 2) and not lin.dB[:, :, -2:].any()
+    # rounds on a stable random family: update() runs before every round and once at the end
+    plant = MatrixPlant.random(6, 8, rho=0.8, seed=1)
+    calls = []
+    res, log = design_h2_rounds(plant, np.zeros(8), rounds=2, max_iter=2, w=0.5,
+                                update=lambda x: calls.append(x.copy()) or {"k": len(calls)})
+    assert len(log) == len(calls) == 3 and res.status == "converged"
+    assert len(res.iterations) <= 4 and np.allclose(calls[-1], res.xi)
+
+
+@pytest.mark.parametrize("extra, key", [
+    ("h2: {matched_channels: true}\n", "h2.matched_channels"),
+    ("exp: {across_models: true}\n", "exp.across_models"),
+    ("design_models:\n  - {name: a, model: mujoco, contact: {time_constnt: 0.004}}\n",
+     "design_models[0].contact.time_constnt"),
+    ("design_models:\n  - {name: a, model: mujoco}\n  - {name: a, model: mujoco}\n", "duplicate model name"),
+    ("design_models:\n  - {name: a, model: compliant}\n", "design_models[0].model"),
+])
+def test_bad_design_models_exit_2_and_write_nothing(tmp_path, extra, key):
+    from typer.testing import CliRunner
+
+    from bipedctl.cli.main import app
+    from bipedctl.config.loader import config_path
+
+    study = tmp_path / "study.yaml"
+    study.write_text(f"name: s\nrobot: {config_path('robots', 'biped2d')}\ngait: {config_path('gaits', 'biped2d-0.6')}\n"
+                     f"controller: {config_path('controllers', 'biped2d')}\n{extra}")
+    out = tmp_path / "out"
+    res = CliRunner().invoke(app, ["design", "exp", str(study), "--out", str(out)])
+    assert res.exit_code == 2 and key in res.output, res.output
+    assert "Traceback" not in res.output and not out.exists()

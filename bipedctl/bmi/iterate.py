@@ -285,3 +285,25 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
         status = "not_converged"
         reason = f"H2 target {target_h2} not met ({reason})"
     return DesignResult("h2", status, reason, initial, Evaluation.of(lin), xi, records, "h2")
+
+
+def design_h2_rounds(plant: Plant, xi0: np.ndarray, *, rounds: int, update: Callable[[np.ndarray], dict],
+                     max_iter: int = 3, on_round: Callable[[int, dict], None] | None = None,
+                     **kw) -> tuple[DesignResult, list[dict]]:
+    """:func:`design_h2` in rounds for a plant whose channels depend on ξ through data it
+    cannot differentiate (e.g. measured touchdown mismatches of other contact models):
+    ``update(ξ)`` re-measures them before each round and returns figures for the report.
+    Each round runs up to ``max_iter`` iterations; the records accumulate."""
+    xi, records, log, res = np.array(xi0, dtype=float), list(kw.pop("history", None) or []), [], None
+    for k in range(rounds):
+        info = update(xi)
+        log.append(info)
+        if on_round:
+            on_round(k, info)
+        before = len(records)
+        res = design_h2(plant, xi, max_iter=before + max_iter, history=records, **kw)
+        records, xi = res.iterations, res.xi
+        if res.status != "converged" or len(records) == before:
+            break
+    log.append(update(xi))
+    return res, log

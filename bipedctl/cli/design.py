@@ -12,13 +12,22 @@ import typer
 import yaml
 
 from bipedctl.bmi.certify import certify_exp, certify_h2
-from bipedctl.bmi.iterate import DesignResult, Evaluation, IterationRecord, design_exp, design_h2
-from bipedctl.bmi.linear import spectral_radius
+from bipedctl.bmi.iterate import (
+    DesignResult,
+    Evaluation,
+    IterationRecord,
+    design_exp,
+    design_h2,
+    design_h2_rounds,
+)
+from bipedctl.bmi.linear import h2_norm, spectral_radius
+from bipedctl.bmi.nonsmooth import NonsmoothExpStep
 from bipedctl.cli.analyze import OutOpt, StudyArg, eigen_table
 from bipedctl.cli.common import console, handles_bad_input, write_atomic, write_json
 from bipedctl.cli.study import Study
 from bipedctl.config.errors import ConfigError
 from bipedctl.control.layout import ControllerLayout
+from bipedctl.poincare.measured import MatchedChannels, touchdown_mismatch
 from bipedctl.report.meta import provenance
 from bipedctl.report.plots import eigenvalue_plot
 
@@ -75,9 +84,9 @@ def run_design(kind: str, study: Path | None, out: Path, start: Path | None, ove
     st = Study.open(study, start)
     t0 = time.perf_counter()
     orbit = st.orbit_or_exit()
-    plant, pools = st.design_plant(orbit)
+    plant, pools = st.design_plant(orbit, kind)
     try:
-        _design(kind, st, orbit, plant, out, overrides, resume, certify, t0)
+        _design(kind, st, orbit, plant, pools, out, overrides, resume, certify, t0)
     finally:
         for pool in pools:
             pool.close()
@@ -95,7 +104,22 @@ def _models_report(plant, xi: np.ndarray) -> dict | None:
     return out
 
 
-def _design(kind: str, st: Study, orbit, plant, out: Path, overrides: dict, resume: bool, certify: bool,
+def _mismatch_updater(st: Study, plant, pools, weight: float):
+    """ξ ↦ re-measure every design model's touchdown mismatch into the plant's channels."""
+
+    def update(xi: np.ndarray) -> dict:
+        cols = [touchdown_mismatch(plant.rigid, pool, xi) for pool in pools]
+        plant.E = weight * np.column_stack(cols)
+        norms = {m.name: float(np.linalg.norm(c)) for m, c in zip(st.spec.design_models, cols, strict=True)}
+        lin = plant(xi)
+        h2 = h2_norm(lin.A, lin.B[:, -len(cols):], lin.C)
+        console.print("touchdown mismatch (balanced chart): " + ", ".join(f"{k} {v:.4f}" for k, v in norms.items())
+                      + f"; H2 from the mismatch channels {h2:.4g}", highlight=False)
+        return {"mismatch": norms, "mismatch_h2": h2}
+    return update
+
+
+def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, overrides: dict, resume: bool, certify: bool,
             t0: float) -> None:
     xi0, history = st.layout.xi0.copy(), []
     ckpt = out / "checkpoint.json"
@@ -114,17 +138,29 @@ def _design(kind: str, st: Study, orbit, plant, out: Path, overrides: dict, resu
 
     initial = plant(st.layout.xi0)
     scale = st.layout.parameter_scale[plant.free]
+    matched = None
     certifier = _certifier(kind, plant) if certify else None
     if kind == "exp":
         cfg = st.spec.exp.model_copy(update={k: v for k, v in overrides.items() if v is not None})
-        res: DesignResult = design_exp(plant, xi0, w=cfg.w, mode=cfg.step, max_iter=cfg.max_iter,
-                                       target_rho=cfg.target_rho, on_iteration=on_iteration,
-                                       history=list(history), scale=scale, certify=certifier)
+        solver = NonsmoothExpStep(w=cfg.w) if cfg.step == "nonsmooth" else None
+        res: DesignResult = design_exp(plant, xi0, w=cfg.w, mode="relaxed" if solver else cfg.step,
+                                       max_iter=cfg.max_iter, target_rho=cfg.target_rho, on_iteration=on_iteration,
+                                       history=list(history), scale=scale, certify=certifier, solver=solver)
     else:
         cfg = st.spec.h2.model_copy(update={k: v for k, v in overrides.items() if v is not None})
-        res = design_h2(plant, xi0, w=cfg.w, max_iter=cfg.max_iter, target_h2=cfg.target_h2, max_rho=cfg.max_rho,
-                        on_iteration=on_iteration, history=list(history), scale=scale,
-                        certify=certifier)
+        opts = dict(w=cfg.w, target_h2=cfg.target_h2, max_rho=cfg.max_rho, on_iteration=on_iteration,
+                    history=list(history), scale=scale, certify=certifier)
+        if isinstance(plant, MatchedChannels):
+            res, rounds = design_h2_rounds(plant, xi0, rounds=cfg.rounds, max_iter=cfg.max_iter,
+                                           update=_mismatch_updater(st, plant, pools, cfg.mismatch_weight), **opts)
+            matched = {"weight": cfg.mismatch_weight, "models": [m.name for m in st.spec.design_models],
+                       "rounds": rounds}
+        else:
+            res = design_h2(plant, xi0, max_iter=cfg.max_iter, **opts)
+    if matched is not None:  # the standard figures are the rigid map's, with the velocity channels
+        plant = plant.rigid
+        initial = plant(st.layout.xi0)
+        res.final = Evaluation.of(plant(res.xi))
     res.initial = Evaluation.of(initial)
     res.iterations = history
     final = plant(res.xi)
@@ -140,6 +176,7 @@ def _design(kind: str, st: Study, orbit, plant, out: Path, overrides: dict, resu
         console.print("models: " + ", ".join(f"{k} ρ {v['spectral_radius']:.4f}" for k, v in models["final"].items()))
     report = res.to_dict() | {"study": st.spec.name, "settings": cfg.model_dump(),
                               "design_models": models if models["final"] else None,
+                              "matched_channels": matched,
                               "xi": st.layout.named(res.xi), "free": [st.layout.names[k] for k in plant.free],
                               "seconds": time.perf_counter() - t0,
                               "provenance": provenance(st.hashes())}
@@ -154,14 +191,15 @@ def exp(study: StudyArg = None, out: OutOpt = Path("out/design-exp"),
         w: Annotated[float | None, typer.Option(help="Weight w of µ in (25).")] = None,
         max_iter: Annotated[int | None, typer.Option("--max-iter")] = None,
         target_rho: Annotated[float | None, typer.Option("--target-rho")] = None,
-        step: Annotated[str | None, typer.Option(help="'relaxed' (µ free) or 'paper' (µ > 0).")] = None,
+        step: Annotated[str | None, typer.Option(help="'relaxed' (µ free), 'paper' (µ > 0) or 'nonsmooth' "
+                                                     "(BFGS on the step objective).")] = None,
         controller: Annotated[Path | None, typer.Option(help="Start from this controller.")] = None,
         resume: Annotated[bool, typer.Option(help="Continue from DIR/checkpoint.json.")] = False,
         certify: Annotated[bool, typer.Option(help="Evaluate Theorem 2's condition (42) at each iterate.")] = False,
 ) -> None:
     """Exponential stabilization (Section IV): iterate until ρ(A(ξ)) < target."""
-    if step not in (None, "relaxed", "paper"):
-        raise ConfigError("--step", "", "expected 'relaxed' or 'paper'")
+    if step not in (None, "relaxed", "paper", "nonsmooth"):
+        raise ConfigError("--step", "", "expected 'relaxed', 'paper' or 'nonsmooth'")
     run_design("exp", study, out, controller, {"w": w, "max_iter": max_iter, "target_rho": target_rho,
                                          "step": step}, resume, certify)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import typer
 
 from bipedctl.cli.common import console
@@ -56,23 +57,34 @@ class Study:
         """The return map's linearizations with the study's H2 output."""
         return PoincarePlant(self.model, orbit, self.layout, output=self.spec.output)
 
-    def design_plant(self, orbit: Orbit):
-        """The plant the BMI designs on, and what to close afterwards: the rigid return map,
-        stacked with the measured stride maps of the study's ``design_models``."""
-        rigid = self.plant(orbit)
-        if not self.spec.design_models:
-            return rigid, []
-        from bipedctl.bmi.plants import StackedPlant
+    def model_strides(self, orbit: Orbit) -> list:
+        """A stride-map evaluator (process pool) per design model; close each after use."""
         from bipedctl.config.contact import MujocoContactSpec
-        from bipedctl.poincare.measured import MeasuredPlant
         from bipedctl.sim.mujoco_sim import ParallelStrides
 
+        return [ParallelStrides(self.model, orbit, self.layout, MujocoContactSpec.model_validate(m.contact))
+                for m in self.spec.design_models]
+
+    def design_plant(self, orbit: Orbit, kind: str = "exp"):
+        """The plant the BMI designs on, and what to close afterwards: the rigid return map;
+        for exp, stacked with the measured stride maps of ``design_models`` (the study's
+        ``exp.across_models``); for H2 with ``h2.matched_channels``, the rigid map with the
+        models' touchdown mismatches as channels (re-measured between rounds)."""
+        rigid = self.plant(orbit)
+        if kind == "h2" and self.spec.h2.matched_channels:
+            from bipedctl.poincare.measured import MatchedChannels
+
+            rigid(self.layout.xi0)
+            return MatchedChannels(rigid, np.zeros((rigid.chart.shape[1], 0))), self.model_strides(orbit)
+        if kind != "exp" or not self.spec.exp.across_models:
+            return rigid, []
+        from bipedctl.bmi.plants import StackedPlant
+        from bipedctl.poincare.measured import MeasuredPlant
+
         rigid(self.layout.xi0)  # fixes the balanced chart every model shares
-        plants, pools = [rigid], []
-        for m in self.spec.design_models:
-            pool = ParallelStrides(self.model, orbit, self.layout, MujocoContactSpec.model_validate(m.contact))
-            pools.append(pool)
-            plants.append(MeasuredPlant(rigid, pool, step=m.fd_step, modes=m.modes))
+        pools = self.model_strides(orbit)
+        plants = [rigid] + [MeasuredPlant(rigid, pool, step=m.fd_step, modes=m.modes)
+                            for m, pool in zip(self.spec.design_models, pools, strict=True)]
         return StackedPlant(plants, ["rigid", *(m.name for m in self.spec.design_models)]), pools
 
     def hashes(self) -> dict[str, str]:

@@ -29,6 +29,9 @@ class GaitSpec(BaseModel):
     symmetric: bool = True  # left step = mirrored right step; false: both steps free (twice the NLP)
     liftoff_velocity: float = Field(0.02, ge=0)  # trailing foot's upward speed after impact [m/s]
     landing_velocity: float = Field(0.02, ge=0)  # swing foot's downward speed at impact [m/s]
+    # swing foot's horizontal speed at impact [m/s] at most (None: free). A rigid impact stops
+    # any sliding foot at once; soft ground lets it slide while the contact builds up.
+    landing_tangential_velocity: float | None = Field(None, ge=0)
     max_iter: PositiveInt = 3000
     expand: bool = False  # expand the whole NLP to SX (faster iterations, slow and big to build)
     fixed_point_tol: PositiveFloat = 1e-7

@@ -18,7 +18,10 @@ class ExpDesign(Strict):
     w: PositiveFloat = 0.1
     max_iter: PositiveInt = 10
     target_rho: PositiveFloat = 1.0
-    step: Literal["relaxed", "paper"] = "relaxed"
+    # the step solver: the Cholesky NLP of (25)-(28) ("relaxed": µ free; "paper": µ > 0) or
+    # BFGS on the linearized model's true step objective ("nonsmooth", bmi/nonsmooth.py)
+    step: Literal["relaxed", "paper", "nonsmooth"] = "relaxed"
+    across_models: bool = False  # stack the design_models' measured stride maps (one ξ, one margin)
 
 
 class H2Design(Strict):
@@ -26,6 +29,11 @@ class H2Design(Strict):
     max_iter: PositiveInt = 3
     target_h2: PositiveFloat | None = None
     max_rho: float = Field(0.9, gt=0, le=1)  # stability margin kept by the H2 iterations
+    # extra disturbance channels: the touchdown mismatch of every design model (one stride
+    # from x*, in the rigid chart), × mismatch_weight, re-measured before each of `rounds`
+    matched_channels: bool = False
+    mismatch_weight: PositiveFloat = 10.0
+    rounds: PositiveInt = 2
 
 
 class DesignModel(Strict):
@@ -60,6 +68,10 @@ class StudySpec(Strict):
         from bipedctl.config.contact import MujocoContactSpec
 
         errs, names = [], set()
+        if self.h2.matched_channels and not self.design_models:
+            errs.append(("h2.matched_channels", "needs design_models (the contact models to match)"))
+        if self.exp.across_models and not self.design_models:
+            errs.append(("exp.across_models", "needs design_models (the contact models to stack)"))
         for i, m in enumerate(self.design_models):
             if m.name in names:
                 errs.append((f"design_models[{i}].name", f"duplicate model name {m.name!r}"))

@@ -307,6 +307,8 @@ def _landing(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str,
     p, v, side = (pL, vL, -1.0) if stance == "R" else (pR, vR, 1.0)
     tr.add(p[2], 0, 0)
     tr.add(v[2], -np.inf, -spec.landing_velocity)
+    if spec.landing_tangential_velocity is not None:
+        tr.add(v[0] ** 2 + v[1] ** 2, 0, spec.landing_tangential_velocity**2)
     row = tr.rows
     tr.add(p[1] - targets[0], 0, 0)
     if model.n_translation == 3 and spec.step_width is not None:

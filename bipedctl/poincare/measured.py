@@ -148,3 +148,37 @@ def dominant_part(lin: Linearization, k: int) -> Linearization:
     right, left = Z[:, :m], Z[:, :m] - Z[:, m:] @ X.T
     return Linearization(T[:m, :m], left.T @ lin.B, lin.C @ right, np.einsum("xi,pxy,yj->pij", left, lin.dA, right),
                          np.einsum("xi,pxd->pid", left, lin.dB))
+
+
+def touchdown_mismatch(rigid: PoincarePlant, strides: Strides, xi: np.ndarray) -> np.ndarray:
+    """r_j = P_j(x*) − P(x*) in the rigid plant's balanced chart: where one stride of another
+    contact model, started on the rigid orbit, lands compared with the rigid map (the orbit is
+    invariant in the rigid model, so P(x*) = x* up to the fixed-point residual). NaN if the
+    stride fell."""
+    rigid(xi)
+    U, d, Pv = rigid.chart, rigid._balance, rigid.phases["R"].projection
+    (y,) = strides(xi, [rigid.x_star])
+    if y is None:
+        return np.full(U.shape[1], np.nan)
+    return (U.T @ (Pv @ (y - rigid.stride(rigid.x_star, xi)))) / d
+
+
+@dataclass
+class MatchedChannels:
+    """The rigid plant with extra disturbance channels E (columns: measured touchdown
+    mismatches r_j, weighted): B = [B_rigid, E], ∂E/∂ξ taken as 0 (E is re-measured
+    between H2 rounds). The H2 step then also shrinks Σ_k ‖C A^k r_j‖², the accumulated
+    effect of a mismatch that recurs at every touchdown (DESIGN.md §3, Problem 2's d[k]
+    matched to what the other contact models do)."""
+
+    rigid: PoincarePlant
+    E: np.ndarray
+
+    @property
+    def free(self) -> np.ndarray:
+        return self.rigid.free
+
+    def __call__(self, xi: np.ndarray) -> Linearization:
+        lin = self.rigid(xi)
+        dE = np.zeros((lin.p, *self.E.shape))
+        return Linearization(lin.A, np.hstack([lin.B, self.E]), lin.C, lin.dA, np.concatenate([lin.dB, dE], axis=2))
