@@ -154,7 +154,8 @@ def test_bad_design_models_exit_2_and_write_nothing(tmp_path, extra, key):
     from bipedctl.config.loader import config_path
 
     study = tmp_path / "study.yaml"
-    study.write_text(f"name: s\nrobot: {config_path('robots', 'biped2d')}\ngait: {config_path('gaits', 'biped2d-0.6')}\n"
+    study.write_text(f"name: s\nrobot: {config_path('robots', 'biped2d')}\n"
+                     f"gait: {config_path('gaits', 'biped2d-0.6')}\n"
                      f"controller: {config_path('controllers', 'biped2d')}\n{extra}")
     out = tmp_path / "out"
     res = CliRunner().invoke(app, ["design", "exp", str(study), "--out", str(out)])
