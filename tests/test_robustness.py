@@ -51,10 +51,11 @@ def test_matrix_on_the_planar_design(tmp_path, planar_design):
     for name, row in rep["cells"].items():
         a, b = row["planar-design"], row["twin"]
         assert a["trials"] == 2 and [t["seed"] for t in a["runs"]] == [0, 1]
-        assert a["runs"] == b["runs"], name  # the same controller under the same seeds
+        same = [{k: v for k, v in t.items() if k != "seconds"} for t in a["runs"]]
+        assert same == [{k: v for k, v in t.items() if k != "seconds"} for t in b["runs"]], name  # same seeds
         assert 0 <= a["fall_rate"] <= 1 and a["mean_steps"] <= 6
     assert rep["cells"]["compliant-k1e8"]["planar-design"]["parameters"]["contact"] == {"stiffness": 1e8}
-    assert (out / "robustness.png").stat().st_size > 1000
+    assert (out / "robustness.png").stat().st_size > 1000 and rep["wall_seconds"] > 0
     # the same run with the default threshold (0) exits 1 exactly when some cell fell
     fell = any(row[c]["fall_rate"] > 0 for row in rep["cells"].values() for c in row)
     res = runner.invoke(app, ["robustness", str(STUDY), "--controller", str(ctrl), "--grid", str(grid),

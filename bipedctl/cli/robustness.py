@@ -6,6 +6,7 @@ runs are independent and spread over processes."""
 from __future__ import annotations
 
 import os
+import time
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -49,6 +50,7 @@ def _open(study: Path | None, controller: Path | None):
 def cell_trial(study: Path | None, controller: Path | None, cell: Cell, steps: int, perturb: float,
                seed: int) -> dict:
     """One walk of one controller in one cell; the seed fixes the start, d[k] and the model error."""
+    t0 = time.perf_counter()
     st, orbit = _open(study, controller)
     rng = np.random.default_rng(seed)
     n = st.model.n
@@ -60,6 +62,7 @@ def cell_trial(study: Path | None, controller: Path | None, cell: Cell, steps: i
     sim = make_simulator(st, orbit, st.layout.xi0, cell.model, cell.contact_spec(), steps, limit, robot)
     r = sim.run(x0, steps, d)
     out = {"seed": seed, "fell": r.fell, "reason": r.reason, "steps": r.steps,
+           "seconds": time.perf_counter() - t0,
            "mean_com_velocity_deviation": float(np.mean(r.com_velocity_deviation))
            if len(r.com_velocity_deviation) else float("nan")}
     names = st.model.coordinates
@@ -84,6 +87,7 @@ def summarize(cell: Cell, trials: list[dict]) -> dict:
     for angle in ("torso_yaw", "torso_roll"):
         vals = [t[f"mean_{angle}"] for t in trials if f"mean_{angle}" in t]
         out[f"mean_{angle}"] = float(np.mean(vals)) if vals else None
+    out["seconds"] = float(sum(t.get("seconds", 0.0) for t in trials))  # CPU time of the cell's walks
     out["runs"] = trials
     return out
 
@@ -158,12 +162,14 @@ def robustness(study: StudyArg = None,
             console.print(f"[{done}/{total}] {key[0]} / {key[1]} seed {trial['seed']}: "
                           f"{trial['reason']} after {trial['steps']} steps", highlight=False)
 
+    t0 = time.perf_counter()
     matrix = run_matrix(study, controllers, g, workers, log)
+    wall = time.perf_counter() - t0
     labels = list(next(iter(matrix.values())))
     st = Study.open(study, controller)
     report = {"grid": g.model_dump(), "controllers": {lb: str(c) if c else "study default"
                                                        for lb, c in zip(labels, controllers, strict=True)},
-              "cells": matrix, "max_fall_rate": max_fall_rate,
+              "cells": matrix, "max_fall_rate": max_fall_rate, "workers": workers, "wall_seconds": wall,
               "worst_fall_rate": {lb: max(matrix[c][lb]["fall_rate"] for c in matrix) for lb in labels},
               "provenance": provenance(st.hashes())}
     out.mkdir(parents=True, exist_ok=True)
@@ -201,7 +207,7 @@ def _heat_map(matrix: dict, labels: list[str], path: Path) -> None:
     for i, c in enumerate(cells):
         for j, lb in enumerate(labels):
             ax.text(j, i, f"{rate[i, j]:.1f} ({matrix[c][lb]['mean_steps']:.0f})", ha="center", va="center",
-                    fontsize=8)
+                    fontsize=8, color="white" if rate[i, j] > 0.75 else "black")
     ax.set_xticks(range(len(labels)), labels, fontsize=8)
     ax.set_yticks(range(len(cells)), cells, fontsize=8)
     ax.xaxis.tick_top()
