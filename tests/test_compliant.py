@@ -100,3 +100,22 @@ def test_a_collapsing_robot_ends_the_run_with_hip_too_low(study, orbit):
     r = sim.run(steps=4)
     assert r.fell and r.reason == "fell: hip too low" and r.steps <= 1  # 1: the touchdown at t = 0
     assert 0.6 < sim.min_hip_height < 0.8
+
+
+def test_next_touchdown_is_one_stride_of_the_compliant_return_map(study, orbit, robust_design):
+    """From x* the compliant stride lands near x* again (the ground's own cycle is close to
+    the rigid orbit for a stable design), on the touchdown section: the left foot point at
+    ground level; the strides interface returns the same."""
+    from bipedctl.sim.compliant import CompliantStrides
+
+    sim = CompliantSimulator(study.model, orbit, study.layout, robust_design.xi)
+    y = sim.next_touchdown(orbit.x_star)
+    n = study.model.n
+    assert y is not None and 0 < np.linalg.norm(y - orbit.x_star) < 0.2
+    qe, _ = study.model["base_R"](y[:n], y[n:])
+    left = float(np.array(study.model["feet_ext"](qe)[1])[2, 0])
+    right = float(np.array(study.model["feet_ext"](qe)[0])[2, 0])
+    assert abs(left - right) < 5e-3  # both feet at ground level, up to the stance foot's penetration
+    pool = CompliantStrides(study.model, orbit, study.layout, sim.contact)
+    (y2,) = pool(robust_design.xi, [orbit.x_star])
+    np.testing.assert_allclose(y2, y, atol=1e-9)

@@ -145,7 +145,7 @@ def test_matched_channels_and_rounds(planar_plant, study):
     ("design_models:\n  - {name: a, model: mujoco, contact: {time_constnt: 0.004}}\n",
      "design_models[0].contact.time_constnt"),
     ("design_models:\n  - {name: a, model: mujoco}\n  - {name: a, model: mujoco}\n", "duplicate model name"),
-    ("design_models:\n  - {name: a, model: compliant}\n", "design_models[0].model"),
+    ("design_models:\n  - {name: a, model: soft}\n", "design_models[0].model"),
 ])
 def test_bad_design_models_exit_2_and_write_nothing(tmp_path, extra, key):
     from typer.testing import CliRunner

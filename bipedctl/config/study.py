@@ -42,8 +42,8 @@ class DesignModel(Strict):
     point, joins the rigid one in a stacked plant (one ξ, one margin for all models)."""
 
     name: str = Field(pattern=r"^[A-Za-z0-9_.+-]+$")
-    model: Literal["mujoco"]
-    contact: dict[str, float | str | list[float]] = {}  # overrides of the MuJoCo contact spec
+    model: Literal["mujoco", "compliant"]
+    contact: dict[str, float | str | list[float]] = {}  # overrides of the model's contact spec
     fd_step: float = Field(1e-2, gt=0, le=0.1)  # in the balanced chart: the walk's scale, above
     # the map's small jumps (MuJoCo starts a contact at a time step: FD steps of 1e-4 see them)
     modes: int | None = Field(6, ge=1)  # dominant modes of the model kept in the stacked BMI
@@ -65,7 +65,7 @@ class StudySpec(Strict):
     def semantic_errors(self) -> list[tuple[str, str]]:
         from pydantic import ValidationError
 
-        from bipedctl.config.contact import MujocoContactSpec
+        from bipedctl.config.contact import ContactSpec, MujocoContactSpec
 
         errs, names = [], set()
         if self.h2.matched_channels and not self.design_models:
@@ -77,7 +77,7 @@ class StudySpec(Strict):
                 errs.append((f"design_models[{i}].name", f"duplicate model name {m.name!r}"))
             names.add(m.name)
             try:
-                MujocoContactSpec.model_validate(m.contact)
+                (MujocoContactSpec if m.model == "mujoco" else ContactSpec).model_validate(m.contact)
             except ValidationError as exc:
                 err = exc.errors()[0]
                 key = ".".join(str(p) for p in err["loc"])

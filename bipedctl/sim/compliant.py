@@ -83,6 +83,8 @@ class CompliantSimulator:
         self.monitor = cs.Function("monitor", [X], [cs.vertcat(fns[0], fns[1], qe[nt - 1], pen), vcom]
                                    ).map(k_per)
         self.mid_state = section_state(orbit)  # the samples' section: mid left stance
+        qs = cs.MX.sym("qe", ne)
+        self._left_height = cs.Function("left_height", [qs], [m["feet_ext"](qs)[1][2]])
         self.v_mid = np.array(m["com_L"](self.mid_state[:n], self.mid_state[n:])[1]).ravel()
 
     def initial_state(self, x0: np.ndarray) -> np.ndarray:
@@ -104,6 +106,38 @@ class CompliantSimulator:
             mons.append(np.array(self.monitor(out)[0]))
             X = out[:, -1]
         return np.hstack(states), np.hstack(mons)
+
+    def next_touchdown(self, x0: np.ndarray) -> np.ndarray | None:
+        """From x0 on S_{R→L} (the left foot touching down), the pinned state at the next left
+        touchdown (its foot point crossing the ground, interpolated on the control grid),
+        with the stance switches of :meth:`run`; None if the robot fell. One stride of this
+        ground's return map, comparable with the rigid map's P(x0)."""
+        ne, nt = self.ne, self.nt
+        X = self.initial_state(np.asarray(x0, dtype=float))
+        sw = StanceSwitching.for_orbit(self.orbit, self.weight, self.contact.switch_force, self.min_hip_height)
+        t, prev = 0.0, None
+        while t < 4 * self.T:
+            try:
+                out = np.array(self.F(x0=X, p=float(sw.stance == "L"))["xf"])
+            except RuntimeError:
+                return None
+            mon = np.array(self.monitor(out)[0])
+            grid_t = t + self.control_period * np.arange(1, out.shape[1] + 1)
+            j, event = sw.scan(grid_t, mon[:2], mon[2])
+            if event not in (None, "switch"):
+                return None
+            if sw.done >= 2:  # right stance again: watch the left foot come down
+                for i in range(j + 1):
+                    h = float(self._left_height(out[:ne, i]))
+                    if prev is not None and prev[0] > 0 >= h:
+                        a = prev[0] / (prev[0] - h)
+                        return self.pinned(prev[1] + a * (out[:, i] - prev[1]))
+                    prev = (h, out[:, i])
+            X, t = out[:, j].copy(), float(grid_t[j])
+            if event == "switch":
+                sw.switch(t)
+                prev = None
+        return None
 
     def pinned(self, X: np.ndarray) -> np.ndarray:
         ne, nt = self.ne, self.nt
@@ -156,3 +190,20 @@ class CompliantSimulator:
         log.close(sw.stance, final=True)  # the phase in which the run ended
         return SimulationResult(done, reason != "completed", reason, samples, dist, dv, log.times, log.states,
                                 log.stances, extras, log.bases)
+
+
+class CompliantStrides:
+    """ξ, [x] ↦ [next left touchdown on compliant ground, or None], the same interface as
+    the MuJoCo pool (serial: one CVODES stride is ~0.6 s; the laws are rebuilt per ξ)."""
+
+    def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout, contact: ContactSpec) -> None:
+        self.args, self.contact, self._key, self._sim = (model, orbit, layout), contact, None, None
+
+    def __call__(self, xi: np.ndarray, states: list[np.ndarray]) -> list[np.ndarray | None]:
+        key = np.asarray(xi).tobytes()
+        if key != self._key:
+            self._sim, self._key = CompliantSimulator(*self.args, np.asarray(xi, dtype=float), self.contact), key
+        return [self._sim.next_touchdown(x) for x in states]
+
+    def close(self) -> None:
+        self._sim = None
