@@ -112,7 +112,7 @@ class CompliantSimulator:
         touchdown (its foot point crossing the ground, interpolated on the control grid),
         with the stance switches of :meth:`run`; None if the robot fell. One stride of this
         ground's return map, comparable with the rigid map's P(x0)."""
-        ne, nt = self.ne, self.nt
+        ne = self.ne
         X = self.initial_state(np.asarray(x0, dtype=float))
         sw = StanceSwitching.for_orbit(self.orbit, self.weight, self.contact.switch_force, self.min_hip_height)
         t, prev = 0.0, None
