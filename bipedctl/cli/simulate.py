@@ -14,7 +14,7 @@ from rich.progress import Progress
 from bipedctl.cli.analyze import StudyArg
 from bipedctl.cli.common import console, handles_bad_input, write_atomic, write_json
 from bipedctl.cli.study import Study
-from bipedctl.config.contact import ContactSpec, MujocoContactSpec
+from bipedctl.config.contact import CONTACT_SPECS, MujocoContactSpec
 from bipedctl.config.errors import ConfigError
 from bipedctl.config.loader import load_spec
 from bipedctl.gait import load_gait
@@ -24,7 +24,6 @@ from bipedctl.sim import CompliantSimulator, RigidSimulator, SimulationResult
 from bipedctl.sim.mujoco_sim import MujocoMissing, MujocoSimulator, import_mujoco
 
 MODELS = ("rigid", "compliant", "mujoco")
-CONTACT_SPECS = {"compliant": ContactSpec, "mujoco": MujocoContactSpec}
 
 
 def contact_spec(model: str, contact: Path | None):

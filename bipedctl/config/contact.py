@@ -65,3 +65,20 @@ class MujocoContactSpec(BaseModel):
         if self.control_period < self.timestep:
             raise ValueError("control_period must not be shorter than timestep")
         return self
+
+
+CONTACT_SPECS = {"compliant": ContactSpec, "mujoco": MujocoContactSpec}
+
+
+def override_errors(model: str, overrides: dict, where: str) -> list[tuple[str, str]]:
+    """Errors of a dict of contact overrides for ``model`` as (key path under ``where``, message)."""
+    from pydantic import ValidationError
+
+    try:
+        CONTACT_SPECS[model].model_validate(overrides)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        key = ".".join(str(p) for p in err["loc"])
+        msg = "unknown key" if err["type"] == "extra_forbidden" else err["msg"]
+        return [(f"{where}.{key}".rstrip("."), msg)]
+    return []

@@ -5,12 +5,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, PositiveInt, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, PositiveInt
 
-from bipedctl.config.contact import ContactSpec, MujocoContactSpec
+from bipedctl.config.contact import CONTACT_SPECS, ContactSpec, MujocoContactSpec, override_errors
 from bipedctl.config.loader import config_path, load_spec
 
-CONTACT_OF = {"compliant": ContactSpec, "mujoco": MujocoContactSpec}
+CONTACT_OF = CONTACT_SPECS
 
 
 class Strict(BaseModel):
@@ -50,13 +50,8 @@ class RobustnessGrid(Strict):
             if c.contact and c.model == "rigid":
                 errs.append((f"cells[{i}].contact", "the rigid model has no contact parameters"))
                 continue
-            try:
-                c.contact_spec()
-            except ValidationError as exc:
-                err = exc.errors()[0]
-                key = ".".join(str(p) for p in err["loc"])
-                msg = "unknown key" if err["type"] == "extra_forbidden" else err["msg"]
-                errs.append((f"cells[{i}].contact.{key}".rstrip("."), msg))
+            if c.model in CONTACT_OF:
+                errs += override_errors(c.model, c.contact, f"cells[{i}].contact")
         return errs
 
 

@@ -63,9 +63,7 @@ class StudySpec(Strict):
     design_models: list[DesignModel] = []  # contact models designed for besides the rigid one
 
     def semantic_errors(self) -> list[tuple[str, str]]:
-        from pydantic import ValidationError
-
-        from bipedctl.config.contact import ContactSpec, MujocoContactSpec
+        from bipedctl.config.contact import override_errors
 
         errs, names = [], set()
         if self.h2.matched_channels and not self.design_models:
@@ -76,13 +74,7 @@ class StudySpec(Strict):
             if m.name in names:
                 errs.append((f"design_models[{i}].name", f"duplicate model name {m.name!r}"))
             names.add(m.name)
-            try:
-                (MujocoContactSpec if m.model == "mujoco" else ContactSpec).model_validate(m.contact)
-            except ValidationError as exc:
-                err = exc.errors()[0]
-                key = ".".join(str(p) for p in err["loc"])
-                msg = "unknown key" if err["type"] == "extra_forbidden" else err["msg"]
-                errs.append((f"design_models[{i}].contact.{key}".rstrip("."), msg))
+            errs += override_errors(m.model, m.contact, f"design_models[{i}].contact")
         return errs
 
 
