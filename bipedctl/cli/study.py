@@ -78,14 +78,14 @@ class Study:
         if kind == "h2" and self.spec.h2.matched_channels:
             from bipedctl.poincare.measured import MatchedChannels
 
-            rigid(self.layout.xi0)
-            return MatchedChannels(rigid, np.zeros((rigid.chart.shape[1], 0))), self.model_strides(orbit)
+            n_s = rigid.balanced_chart()[0].shape[1]
+            return MatchedChannels(rigid, np.zeros((n_s, 0))), self.model_strides(orbit)
         if kind != "exp" or not self.spec.exp.across_models:
             return rigid, []
         from bipedctl.bmi.plants import StackedPlant
         from bipedctl.poincare.measured import MeasuredPlant
 
-        rigid(self.layout.xi0)  # fixes the balanced chart every model shares
+        rigid.balanced_chart()  # fixes the balanced chart every model shares
         pools = self.model_strides(orbit)
         plants = [rigid] + [MeasuredPlant(rigid, pool, step=m.fd_step, modes=m.modes)
                             for m, pool in zip(self.spec.design_models, pools, strict=True)]

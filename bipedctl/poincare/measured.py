@@ -60,8 +60,7 @@ class MeasuredPlant:
         return self.rigid.free
 
     def _chart(self):
-        """U, D and the projection along the flow (the rigid plant's, set by its first call)."""
-        return self.rigid.chart, self.rigid._balance, self.rigid.phases["R"].projection
+        return self.rigid.balanced_chart()
 
     def _jacobian(self, xi, x_ref, z, U, d, Pv):
         """g(z) and ∂g/∂z by central differences; g(z) = D⁻¹Uᵀ P_v (P_j(x_ref + U D z) − x_ref)."""
@@ -155,8 +154,7 @@ def touchdown_mismatch(rigid: PoincarePlant, strides: Strides, xi: np.ndarray) -
     contact model, started on the rigid orbit, lands compared with the rigid map (the orbit is
     invariant in the rigid model, so P(x*) = x* up to the fixed-point residual). NaN if the
     stride fell."""
-    rigid(xi)
-    U, d, Pv = rigid.chart, rigid._balance, rigid.phases["R"].projection
+    U, d, Pv = rigid.balanced_chart()
     (y,) = strides(xi, [rigid.x_star])
     if y is None:
         return np.full(U.shape[1], np.nan)

@@ -263,6 +263,14 @@ class PoincarePlant:
         dDP[ph_of == "L"] = DR @ J_LR @ dDL @ J_RL
         return DP, B, dDP, dB
 
+    def balanced_chart(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(U, d, P): the chart x = x* + U diag(d) s of :meth:`__call__`'s matrices and the
+        projection P = I − v h_xᵀ/(h_x v) along the orbit's end velocity onto S, with which
+        a state near S is read in the chart (s = D⁻¹Uᵀ P (x − x*)); d is fixed by the first call."""
+        if not hasattr(self, "_balance"):
+            self(self.layout.xi0)
+        return self.chart, self._balance, self.phases["R"].projection
+
     def in_section_chart(self, A: np.ndarray) -> np.ndarray:
         """A of a Linearization from ``__call__`` in the orthonormal chart of S (the state's
         own units, rad and rad/s): Uᵀ DP U = D A D⁻¹, undoing the balancing."""
