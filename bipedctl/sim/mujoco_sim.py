@@ -92,6 +92,17 @@ class MujocoSimulator:
         qe, qde = (np.array(a).ravel() for a in self.model["base_R"](x0[: self.n], x0[self.n:]))
         return qe, qde
 
+    def place(self, x0: np.ndarray) -> None:
+        """Put the robot in pinned state x0 (right foot down) at the height where the left
+        foot's sphere just touches the floor, the touchdown section's own condition (the foot
+        point at ground level would start the sphere 0.1 mm deep at 0.5 m/s: a 11 kN spike)."""
+        qe, qde = self.initial_state(x0)
+        self.set_extended(qe, qde)
+        qe = qe.copy()
+        # 1 nm above the floor: the first step, not the placement, starts the contact
+        qe[self.nt - 1] -= self.data.geom_xpos[self.feet[1]][2] - self.contact.foot_radius - 1e-9
+        self.set_extended(qe, qde)
+
     def normal_forces(self) -> np.ndarray:
         """Normal contact force on the right and left foot [N]."""
         mj, d, out = self.mujoco, self.data, np.zeros(2)
@@ -109,7 +120,7 @@ class MujocoSimulator:
         """Start at x0 (default x*) in right stance as the left foot touches down; samples the
         state and COM velocity at mid left stance of every stride."""
         mj, d, n, nt = self.mujoco, self.data, self.n, self.nt
-        self.set_extended(*self.initial_state(self.x_star if x0 is None else np.asarray(x0, dtype=float)))
+        self.place(self.x_star if x0 is None else np.asarray(x0, dtype=float))
         sw = StanceSwitching.for_orbit(self.orbit, self.weight, self.contact.switch_force, self.min_hip_height)
         log = PhaseLog(keep_trajectories)
         qe, qde = self.extended()
@@ -178,20 +189,9 @@ class MujocoStrideMap:
         self.T = sim.orbit.T
         self._mj = mj
 
-    def place(self, x: np.ndarray) -> None:
-        """Put the robot in pinned state x (right foot down) at the height where the left
-        foot's sphere just touches the floor: the section's own condition."""
-        sim = self.sim
-        qe, qde = sim.initial_state(x)
-        sim.set_extended(qe, qde)
-        qe = qe.copy()
-        # 1 nm above the floor: the first step, not the placement, starts the contact
-        qe[sim.nt - 1] -= sim.data.geom_xpos[sim.feet[1]][2] - self.radius - 1e-9
-        sim.set_extended(qe, qde)
-
     def stride(self, x: np.ndarray, max_time: float | None = None) -> np.ndarray:
         sim, mj, d, nt = self.sim, self._mj, self.sim.data, self.sim.nt
-        self.place(x)
+        sim.place(x)
         stance, t, t_switch, switches = "R", 0.0, -np.inf, 0  # the left foot touches down at t = 0
         max_time = max_time or 3 * self.T
         qe, qde = sim.extended()
