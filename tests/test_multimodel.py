@@ -161,3 +161,21 @@ def test_bad_design_models_exit_2_and_write_nothing(tmp_path, extra, key):
     res = CliRunner().invoke(app, ["design", "exp", str(study), "--out", str(out)])
     assert res.exit_code == 2 and key in res.output, res.output
     assert "Traceback" not in res.output and not out.exists()
+
+
+def test_design_exp_with_nonsmooth_steps_through_the_cli(tmp_path, orbit):
+    """The planar study with ``--step nonsmooth``: converged, every step BFGS's."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from bipedctl.cli.main import app
+    from bipedctl.config.loader import config_path
+
+    out = tmp_path / "d"
+    res = CliRunner().invoke(app, ["design", "exp", str(config_path("studies", "biped2d-exp")), "--step", "nonsmooth",
+                                   "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["status"] == "converged" and rep["final"]["spectral_radius"] < rep["settings"]["target_rho"]
+    assert all(r["solver_status"].startswith("BFGS") for r in rep["iterations"])

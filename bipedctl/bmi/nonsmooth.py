@@ -18,7 +18,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from scipy.linalg import eig, solve_discrete_lyapunov
+from scipy.linalg import eig
 
 from bipedctl.bmi.linear import Linearization, spectral_radius
 from bipedctl.bmi.steps import StepResult
@@ -96,10 +96,6 @@ class NonsmoothExpStep:
                 status = "converged"
                 break
         rho_hat = spectral_radius(lin.A_hat(x))
-        W = np.eye(lin.n)
-        if rho_hat < 1:  # a certificate at the achieved margin: (1−µ)W − ÂWÂᵀ = I scaled
-            Ah = lin.A_hat(x) / np.sqrt(min(1.0, rho_hat**2 + 1e-6))
-            if spectral_radius(Ah) < 1:
-                W = solve_discrete_lyapunov(Ah, np.eye(lin.n))
-        return StepResult(x, 1 - rho_hat**2, float(x @ x), W, f"BFGS {status}", status == "converged", it,
+        no_certificate = np.full((lin.n, lin.n), np.nan)  # this step finds Δξ without a W
+        return StepResult(x, 1 - rho_hat**2, float(x @ x), no_certificate, f"BFGS {status}", status == "converged", it,
                           time.perf_counter() - t0, rho_hat, float(fx))
