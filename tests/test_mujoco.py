@@ -105,7 +105,7 @@ def test_first_mujoco_step_follows_the_rigid_orbit_on_stiff_contact(study3d):
         r = sim.run(steps=2)
         assert len(r.samples) >= 1
         gaps[tc] = np.abs(r.samples[0][:n] - sim.mid_state[:n]).max()
-    assert gaps[0.001] < 1e-2  # measured 5.4 mrad (torso yaw); a wrong state map is O(0.1)
+    assert gaps[0.001] < 1e-2  # measured 7.4 mrad (torso yaw); a wrong state map is O(0.1)
     assert gaps[0.02] > 2 * gaps[0.001]
 
 
