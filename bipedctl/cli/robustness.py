@@ -65,12 +65,12 @@ def cell_trial(study: Path | None, controller: Path | None, cell: Cell, steps: i
            "seconds": time.perf_counter() - t0,
            "mean_com_velocity_deviation": float(np.mean(r.com_velocity_deviation))
            if len(r.com_velocity_deviation) else float("nan")}
-    names = st.model.coordinates
     tail = r.samples[-10:]  # the last 20 steps = 10 strides
-    for angle in ("torso_yaw", "torso_roll"):
-        if angle in names and not r.fell and len(tail):
-            out[f"mean_{angle}"] = float(tail[:, names.index(angle)].mean())
+    for angle, k in st.model.torso_angles().items():
+        if not r.fell and len(tail):
+            out[f"mean_{angle}"] = float(tail[:, k].mean())
     return out
+
 
 
 def summarize(cell: Cell, trials: list[dict]) -> dict:

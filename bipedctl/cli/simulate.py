@@ -99,17 +99,15 @@ def monte_carlo_summary(trials: list[dict]) -> dict:
 
 
 def summary(st: Study, r: SimulationResult) -> dict:
-    names = st.model.coordinates
     out = {"steps_completed": r.steps, "fell": r.fell, "reason": r.reason,
            "distance_per_stride": r.distances, "decay_rate": r.decay_rate(),
            "com_velocity_deviation": {"per_stride": r.com_velocity_deviation,
                                       "mean": float(r.com_velocity_deviation.mean()),
                                       "max": float(r.com_velocity_deviation.max())}}
     tail = r.samples[-10:]  # last 20 steps = last 10 strides
-    for angle in ("torso_yaw", "torso_roll"):
-        if angle in names:
-            vals = tail[:, names.index(angle)]
-            out[angle] = {"mean": float(vals.mean()), "max_abs": float(np.abs(vals).max())}
+    for angle, k in st.model.torso_angles().items():
+        vals = tail[:, k]
+        out[angle] = {"mean": float(vals.mean()), "max_abs": float(np.abs(vals).max())}
     if "stride_change" in r.extras:  # compliant ground
         change = r.extras["stride_change"]
         d = change[change > 1e-12]

@@ -121,6 +121,19 @@ class RobotModel:
     def global_variable_names(self) -> list[str]:
         return [g.name for g in self.spec.global_variables]
 
+    def base_rotation_about(self, axis: str) -> int | None:
+        """Index in q of the base rotation about the world axis ``axis`` (x, y, z; either
+        sign), or None: with z up and walking along +y, "z" is the torso's yaw, "y" its roll."""
+        for k, r in enumerate(self.spec.base.rotation):
+            if abs(abs(r.axis[AXIS_INDEX[axis]]) - 1.0) < 1e-12:
+                return k
+        return None
+
+    def torso_angles(self) -> dict[str, int]:
+        """{"torso_yaw": index in q, "torso_roll": …} for the base rotations the spec has."""
+        found = {"torso_yaw": self.base_rotation_about("z"), "torso_roll": self.base_rotation_about("y")}
+        return {k: v for k, v in found.items() if v is not None}
+
     def index(self, names: list[str]) -> list[int]:
         return [self.coordinates.index(c) for c in names]
 
