@@ -59,10 +59,8 @@ class MeasuredPlant:
     def free(self) -> np.ndarray:
         return self.rigid.free
 
-    def _chart(self):
-        return self.rigid.balanced_chart()
 
-    def _jacobian(self, xi, x_ref, z, U, d, Pv):
+    def _jacobian(self, xi, x_ref, z, U, d):
         """g(z) and ∂g/∂z by central differences; g(z) = D⁻¹Uᵀ P_v (P_j(x_ref + U D z) − x_ref)."""
         m = len(z)
         E = self.step * np.eye(m)
@@ -70,7 +68,7 @@ class MeasuredPlant:
         ys = self.strides(xi, [x_ref + U @ (d * p) for p in pts])
         if any(y is None for y in ys):
             return None, None
-        g = [(U.T @ (Pv @ (y - x_ref))) / d for y in ys]
+        g = [self.rigid.chart_coordinates(y - x_ref) for y in ys]
         J = np.column_stack([(g[1 + k] - g[1 + m + k]) / (2 * self.step) for k in range(m)])
         return g[0], J
 
@@ -79,10 +77,10 @@ class MeasuredPlant:
         if key in self._cache:
             return self._cache[key]
         lin = self.rigid(xi)
-        U, d, Pv = self._chart()
+        U, d, _ = self.rigid.balanced_chart()
         x_ref = (self._x_ref if self._x_ref is not None else self.rigid.x_star).copy()
         z = np.zeros(U.shape[1])
-        g, J = self._jacobian(xi, x_ref, z, U, d, Pv)
+        g, J = self._jacobian(xi, x_ref, z, U, d)
         strides, it = 2 * len(z) + 1, 0
         if g is None:
             return self._store(key, lin, None, FixedPointReport(np.inf, np.nan, 0, strides, np.inf))
@@ -96,7 +94,7 @@ class MeasuredPlant:
                 (y,) = self.strides(xi, [x_ref + U @ (d * zn)])
                 strides += 1
                 if y is not None:
-                    rn = (U.T @ (Pv @ (y - x_ref))) / d - zn
+                    rn = self.rigid.chart_coordinates(y - x_ref) - zn
                     if np.linalg.norm(rn) < np.linalg.norm(r):
                         z, r = zn, rn
                         break
@@ -105,12 +103,12 @@ class MeasuredPlant:
         if np.linalg.norm(z) > 10 * self.step:  # moved: the Jacobian at the fixed point itself
             x_ref = x_ref + U @ (d * z)
             z = np.zeros_like(z)
-            g, J2 = self._jacobian(xi, x_ref, z, U, d, Pv)
+            g, J2 = self._jacobian(xi, x_ref, z, U, d)
             strides += 2 * len(z) + 1
             if g is not None:
                 J, r = J2, g - z
         self._x_ref = x_ref + U @ (d * z)
-        dist = float(np.linalg.norm(U.T @ (Pv @ (self._x_ref - self.rigid.x_star)) / d))
+        dist = float(np.linalg.norm(self.rigid.chart_coordinates(self._x_ref - self.rigid.x_star)))
         rep = FixedPointReport(float(np.linalg.norm(r)), dist, it, strides, spectral_radius(J))
         return self._store(key, lin, J, rep)
 
@@ -154,11 +152,10 @@ def touchdown_mismatch(rigid: PoincarePlant, strides: Strides, xi: np.ndarray) -
     contact model, started on the rigid orbit, lands compared with the rigid map (the orbit is
     invariant in the rigid model, so P(x*) = x* up to the fixed-point residual). NaN if the
     stride fell."""
-    U, d, Pv = rigid.balanced_chart()
     (y,) = strides(xi, [rigid.x_star])
     if y is None:
-        return np.full(U.shape[1], np.nan)
-    return (U.T @ (Pv @ (y - rigid.stride(rigid.x_star, xi)))) / d
+        return np.full(rigid.balanced_chart()[0].shape[1], np.nan)
+    return rigid.chart_coordinates(y - rigid.stride(rigid.x_star, xi))
 
 
 @dataclass

@@ -271,6 +271,11 @@ class PoincarePlant:
             self(self.layout.xi0)
         return self.chart, self._balance, self.phases["R"].projection
 
+    def chart_coordinates(self, dx: np.ndarray) -> np.ndarray:
+        """s = D⁻¹Uᵀ P dx: a state offset dx (from a point near x*) in the balanced chart."""
+        U, d, P = self.balanced_chart()
+        return (U.T @ (P @ dx)) / d
+
     def in_section_chart(self, A: np.ndarray) -> np.ndarray:
         """A of a Linearization from ``__call__`` in the orthonormal chart of S (the state's
         own units, rad and rad/s): Uᵀ DP U = D A D⁻¹, undoing the balancing."""

@@ -124,10 +124,10 @@ class MujocoSimulator:
         sw = StanceSwitching.for_orbit(self.orbit, self.weight, self.contact.switch_force, self.min_hip_height)
         log = PhaseLog(keep_trajectories)
         qe, qde = self.extended()
-        log.start(0.0, np.concatenate([qe[nt:], qde[nt:]]), qe[:nt])
+        x = np.concatenate([qe[nt:], qde[nt:]])
+        log.start(0.0, x, qe[:nt])
         samples, vcoms, max_pen, reason, t = [], [], 0.0, "completed", 0.0
         while sw.done < steps:
-            x = np.concatenate([qe[nt:], qde[nt:]])
             d.ctrl[:] = self.laws[sw.stance](x)[0]
             mj.mj_step(self.mj, d, self.substeps)
             t += self.control_period
@@ -153,6 +153,7 @@ class MujocoSimulator:
                     qde = qde.copy()
                     qde[nt:] += disturbances[(sw.done - 1) // 2]
                     self.set_extended(qe, qde)
+                    x = np.concatenate([qe[nt:], qde[nt:]])
                 if progress:
                     progress(sw.done)
         log.close(sw.stance, final=True)
