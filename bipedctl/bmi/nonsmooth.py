@@ -18,42 +18,15 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from scipy.linalg import eig
 
+from bipedctl.bmi.direct import radius_gradient, weak_wolfe
 from bipedctl.bmi.linear import Linearization, spectral_radius
 from bipedctl.bmi.steps import StepResult
 
 
 def radius_and_gradient(lin: Linearization, dxi: np.ndarray) -> tuple[float, np.ndarray]:
     """ρ(Â(Δξ)) and its gradient in Δξ (at the dominant eigenvalue)."""
-    A = lin.A_hat(dxi)
-    lam, left, right = eig(A, left=True, right=True)
-    k = int(np.argmax(np.abs(lam)))
-    u, v, lk = left[:, k], right[:, k], lam[k]
-    r = float(abs(lk))
-    if r == 0:
-        return 0.0, np.zeros(lin.p)
-    # uᴴ A_k v for every k: contract the sensitivities once
-    num = np.einsum("i,pij,j->p", u.conj(), lin.dA, v)
-    grad = np.real(np.conj(lk) / r * num / (u.conj() @ v))
-    return r, grad
-
-
-def _wolfe(f, x, fx, gx, d, c1=1e-4, c2=0.9, max_iter=40):
-    """Weak-Wolfe bracketing/bisection (Lewis & Overton): t with sufficient decrease and
-    gᵀd ≥ c2 g0ᵀd; returns (t, f, g) or None."""
-    lo, hi, t = 0.0, np.inf, 1.0
-    slope = gx @ d
-    for _ in range(max_iter):
-        ft, gt = f(x + t * d)
-        if not np.isfinite(ft) or ft > fx + c1 * t * slope:
-            hi = t
-        elif gt @ d < c2 * slope:
-            lo = t
-        else:
-            return t, ft, gt
-        t = 2 * lo if hi == np.inf else 0.5 * (lo + hi)
-    return (lo, *f(x + lo * d)) if lo > 0 else None
+    return radius_gradient(lin.A_hat(dxi), lin.dA)
 
 
 class NonsmoothExpStep:
@@ -80,7 +53,7 @@ class NonsmoothExpStep:
             if gx @ d >= 0:  # lost descent (nonsmooth point): restart from the gradient
                 H = np.eye(lin.p) / max(1.0, np.linalg.norm(gx))
                 d = -H @ gx
-            found = _wolfe(f, x, fx, gx, d)
+            found = weak_wolfe(f, x, fx, gx, d)
             if found is None:
                 status = "line search failed (a local minimum of the nonsmooth objective)"
                 break

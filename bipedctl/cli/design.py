@@ -12,8 +12,8 @@ import typer
 import yaml
 
 from bipedctl.bmi.certify import certify_exp, certify_h2
+from bipedctl.bmi.direct import design_direct
 from bipedctl.bmi.iterate import (
-    DesignResult,
     Evaluation,
     IterationRecord,
     design_exp,
@@ -119,6 +119,25 @@ def _mismatch_updater(st: Study, plant, pools, weight: float):
     return update
 
 
+def _direct_h2(st: Study, plant, pools: list, xi0: np.ndarray, cfg, scale: np.ndarray, on_iteration):
+    """BFGS on the H2 norm (bmi/direct.py); with matched channels, in ``cfg.rounds`` rounds,
+    re-measuring the touchdown mismatches before each. Returns (result, certificate, rounds)."""
+    if not isinstance(plant, MatchedChannels):
+        res, cert = design_direct(plant, xi0, "h2", max_iter=cfg.bfgs_iterations, max_rho=cfg.max_rho,
+                                  scale=scale, on_iteration=on_iteration)
+        return res, cert, None
+    update, rounds, xi, records = _mismatch_updater(st, plant, pools, cfg.mismatch_weight), [], xi0, []
+    for _ in range(cfg.rounds):
+        rounds.append(update(xi))
+        res, cert = design_direct(plant, xi, "h2", max_iter=cfg.bfgs_iterations, max_rho=cfg.max_rho,
+                                  scale=scale, on_iteration=on_iteration)
+        records += res.iterations
+        xi = res.xi
+    rounds.append(update(xi))
+    res.iterations = records
+    return res, cert, rounds
+
+
 def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, overrides: dict, resume: bool, certify: bool,
             t0: float) -> None:
     xi0, history = st.layout.xi0.copy(), []
@@ -138,19 +157,28 @@ def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, override
 
     initial = plant(st.layout.xi0)
     scale = st.layout.parameter_scale[plant.free]
-    matched = None
+    matched = direct = None
     certifier = _certifier(kind, plant) if certify else None
     if kind == "exp":
         cfg = st.spec.exp.model_copy(update={k: v for k, v in overrides.items() if v is not None})
-        solver = NonsmoothExpStep(w=cfg.w) if cfg.step == "nonsmooth" else None
-        res: DesignResult = design_exp(plant, xi0, w=cfg.w, mode="relaxed" if solver else cfg.step,
-                                       max_iter=cfg.max_iter, target_rho=cfg.target_rho, on_iteration=on_iteration,
-                                       history=list(history), scale=scale, certify=certifier, solver=solver)
+        if cfg.method == "bfgs":
+            res, direct = design_direct(plant, xi0, "exp", max_iter=cfg.bfgs_iterations, target_rho=cfg.target_rho,
+                                        scale=scale, on_iteration=on_iteration)
+        else:
+            solver = NonsmoothExpStep(w=cfg.w) if cfg.step == "nonsmooth" else None
+            res = design_exp(plant, xi0, w=cfg.w, mode="relaxed" if solver else cfg.step,
+                             max_iter=cfg.max_iter, target_rho=cfg.target_rho, on_iteration=on_iteration,
+                             history=list(history), scale=scale, certify=certifier, solver=solver)
     else:
         cfg = st.spec.h2.model_copy(update={k: v for k, v in overrides.items() if v is not None})
         opts = dict(w=cfg.w, target_h2=cfg.target_h2, max_rho=cfg.max_rho, on_iteration=on_iteration,
                     history=list(history), scale=scale, certify=certifier)
-        if isinstance(plant, MatchedChannels):
+        if cfg.method == "bfgs":
+            res, direct, rounds = _direct_h2(st, plant, pools, xi0, cfg, scale, on_iteration)
+            if rounds is not None:
+                matched = {"weight": cfg.mismatch_weight, "models": [m.name for m in st.spec.design_models],
+                           "rounds": rounds}
+        elif isinstance(plant, MatchedChannels):
             res, rounds = design_h2_rounds(plant, xi0, rounds=cfg.rounds, max_iter=cfg.max_iter,
                                            update=_mismatch_updater(st, plant, pools, cfg.mismatch_weight), **opts)
             matched = {"weight": cfg.mismatch_weight, "models": [m.name for m in st.spec.design_models],
@@ -176,13 +204,22 @@ def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, override
         console.print("models: " + ", ".join(f"{k} ρ {v['spectral_radius']:.4f}" for k, v in models["final"].items()))
     report = res.to_dict() | {"study": st.spec.name, "settings": cfg.model_dump(),
                               "design_models": models if models["final"] else None,
-                              "matched_channels": matched,
+                              "matched_channels": matched, "direct": direct,
                               "xi": st.layout.named(res.xi), "free": [st.layout.names[k] for k in plant.free],
                               "seconds": time.perf_counter() - t0,
                               "provenance": provenance(st.hashes())}
     write_json(out / "report.json", report)
     if res.status != "converged":
         raise typer.Exit(1)
+
+
+MethodOpt = Annotated[str | None, typer.Option(
+    help="'bmi' (the iteration of BMI steps) or 'bfgs' (BFGS on the real ρ or H2 norm).")]
+
+
+def _check_method(method: str | None) -> None:
+    if method not in (None, "bmi", "bfgs"):
+        raise ConfigError("--method", "", "expected 'bmi' or 'bfgs'")
 
 
 @app.command("exp")
@@ -193,6 +230,7 @@ def exp(study: StudyArg = None, out: OutOpt = Path("out/design-exp"),
         target_rho: Annotated[float | None, typer.Option("--target-rho")] = None,
         step: Annotated[str | None, typer.Option(help="'relaxed' (µ free), 'paper' (µ > 0) or 'nonsmooth' "
                                                      "(BFGS on the step objective).")] = None,
+        method: MethodOpt = None,
         controller: Annotated[Path | None, typer.Option(help="Start from this controller.")] = None,
         resume: Annotated[bool, typer.Option(help="Continue from DIR/checkpoint.json.")] = False,
         certify: Annotated[bool, typer.Option(help="Evaluate Theorem 2's condition (42) at each iterate.")] = False,
@@ -200,8 +238,9 @@ def exp(study: StudyArg = None, out: OutOpt = Path("out/design-exp"),
     """Exponential stabilization (Section IV): iterate until ρ(A(ξ)) < target."""
     if step not in (None, "relaxed", "paper", "nonsmooth"):
         raise ConfigError("--step", "", "expected 'relaxed', 'paper' or 'nonsmooth'")
+    _check_method(method)
     run_design("exp", study, out, controller, {"w": w, "max_iter": max_iter, "target_rho": target_rho,
-                                         "step": step}, resume, certify)
+                                         "step": step, "method": method}, resume, certify)
 
 
 @app.command("h2")
@@ -210,6 +249,8 @@ def h2(study: StudyArg = None, out: OutOpt = Path("out/design-h2"),
        from_: Annotated[Path, typer.Option("--from", help="An exp design's output folder.")] = Path("out/design-exp"),
        w: Annotated[float | None, typer.Option()] = None,
        max_iter: Annotated[int | None, typer.Option("--max-iter")] = None,
+       method: MethodOpt = None,
+       max_rho: Annotated[float | None, typer.Option("--max-rho", help="Stability margin kept: ρ(A) below.")] = None,
        resume: Annotated[bool, typer.Option()] = False,
        certify: Annotated[bool, typer.Option(help="Evaluate Theorem 3's condition (44) at each iterate.")] = False,
        ) -> None:
@@ -217,4 +258,8 @@ def h2(study: StudyArg = None, out: OutOpt = Path("out/design-h2"),
     ctrl = from_ / "controller.yaml"
     if not ctrl.is_file():
         raise ConfigError(str(ctrl), "", "no designed controller here (run `bipedctl design exp` first)")
-    run_design("h2", study, out, ctrl, {"w": w, "max_iter": max_iter}, resume, certify)
+    _check_method(method)
+    if max_rho is not None and not 0 < max_rho <= 1:
+        raise ConfigError("--max-rho", "", "expected a number in (0, 1]")
+    run_design("h2", study, out, ctrl, {"w": w, "max_iter": max_iter, "method": method, "max_rho": max_rho},
+               resume, certify)

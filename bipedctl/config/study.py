@@ -22,6 +22,9 @@ class ExpDesign(Strict):
     # BFGS on the linearized model's true step objective ("nonsmooth", bmi/nonsmooth.py)
     step: Literal["relaxed", "paper", "nonsmooth"] = "relaxed"
     across_models: bool = False  # stack the design_models' measured stride maps (one ξ, one margin)
+    # "bmi": the iteration (29) of BMI steps; "bfgs": BFGS on ρ(A(ξ)) itself (bmi/direct.py)
+    method: Literal["bmi", "bfgs"] = "bmi"
+    bfgs_iterations: PositiveInt = 300
 
 
 class H2Design(Strict):
@@ -34,6 +37,9 @@ class H2Design(Strict):
     matched_channels: bool = False
     mismatch_weight: PositiveFloat = 10.0
     rounds: PositiveInt = 2
+    # "bmi": the iteration (29) of H2 steps; "bfgs": BFGS on ‖T_dc(ξ)‖²_H2 under ρ < max_rho
+    method: Literal["bmi", "bfgs"] = "bmi"
+    bfgs_iterations: PositiveInt = 300
 
 
 class DesignModel(Strict):

@@ -1,0 +1,220 @@
+"""Direct nonsmooth design (HIFOO-style): BFGS with a weak-Wolfe line search on the real
+figures of merit of the closed loop, ξ ↦ ρ(A(ξ)) or ξ ↦ ‖T_dc(ξ)‖²_H2, with their exact
+gradients from the plant's sensitivities ∂A/∂ξ_k, ∂B/∂ξ_k (the paper's Ā, B̄ of (23)-(24)).
+
+Unlike the iteration (29) there is no first-order model of the step and no trust-region
+weight w: every trial point is the real linearization at ξ (the orbit does not depend on ξ,
+so A(ξ), B(ξ) are exact Jacobians of the return map there). The free, frozen and
+decentralized structure is the plant's: only the free entries of ξ move.
+
+Gradients (u, v left and right eigenvectors of the dominant eigenvalue λ; P, Q the
+controllability and observability Gramians, P = APAᵀ + BBᵀ, Q = AᵀQA + CᵀC):
+
+    ∂ρ/∂ξ_k = Re(λ̄/|λ| · uᴴ A_k v / uᴴ v)
+    ∂‖T‖²/∂ξ_k = 2 tr(Q A_k P Aᵀ) + 2 tr(Q B_k Bᵀ)
+
+ρ is not differentiable where dominant eigenvalues coalesce; BFGS with a weak-Wolfe search
+(Lewis & Overton) still makes progress there, where a strong-Wolfe search stalls.
+Each result carries a certificate: W of (1 − µ)W − AWAᵀ ≻ 0 for exp (Lemma 1's µ), the
+Gramian P with µ = tr(C P Cᵀ) for H2.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import eig, solve_discrete_lyapunov
+
+from bipedctl.bmi.iterate import Callback, DesignResult, Evaluation, IterationRecord, Plant
+from bipedctl.bmi.linear import Linearization, h2_norm, spectral_radius
+
+
+def radius_gradient(A: np.ndarray, dA: np.ndarray) -> tuple[float, np.ndarray]:
+    """ρ(A) and ∂ρ/∂ξ_k for A's sensitivities dA (p, n, n), at the dominant eigenvalue."""
+    lam, left, right = eig(A, left=True, right=True)
+    k = int(np.argmax(np.abs(lam)))
+    u, v, lk = left[:, k], right[:, k], lam[k]
+    r = float(abs(lk))
+    if r == 0:
+        return 0.0, np.zeros(dA.shape[0])
+    num = np.einsum("i,pij,j->p", u.conj(), dA, v)  # uᴴ A_k v for every k at once
+    return r, np.real(np.conj(lk) / r * num / (u.conj() @ v))
+
+
+def h2_squared_gradient(lin: Linearization) -> tuple[float, np.ndarray]:
+    """‖T_dc‖²_H2 = tr(C P Cᵀ) and its gradient (inf and zeros when A is not Schur stable)."""
+    A, B, C = lin.A, lin.B, lin.C
+    if spectral_radius(A) >= 1.0:
+        return float("inf"), np.zeros(lin.p)
+    P = solve_discrete_lyapunov(A, B @ B.T)
+    Q = solve_discrete_lyapunov(A.T, C.T @ C)
+    QAP = Q @ A @ P  # tr(Q A_k P Aᵀ) = ⟨A_k, Q A P⟩ (Q, P symmetric)
+    grad = 2 * np.einsum("pij,ij->p", lin.dA, QAP) + 2 * np.einsum("pij,ij->p", lin.dB, Q @ B)
+    return float(np.trace(C @ P @ C.T)), grad
+
+
+def weak_wolfe(f, x, fx, gx, d, c1: float = 1e-4, c2: float = 0.9, max_iter: int = 40):
+    """Weak-Wolfe bracketing/bisection (Lewis & Overton): t with sufficient decrease and
+    ∇f(x + t d)ᵀd ≥ c2 ∇f(x)ᵀd; returns (t, f, g), or None when no such t was found. A
+    non-finite f (an unstable trial for the H2 objective) counts as too far."""
+    lo, hi, t = 0.0, np.inf, 1.0
+    slope = gx @ d
+    for _ in range(max_iter):
+        ft, gt = f(x + t * d)
+        if not np.isfinite(ft) or ft > fx + c1 * t * slope:
+            hi = t
+        elif gt @ d < c2 * slope:
+            lo = t
+        else:
+            return t, ft, gt
+        t = 2 * lo if hi == np.inf else 0.5 * (lo + hi)
+    return (lo, *f(x + lo * d)) if lo > 0 else None
+
+
+Objective = Callable[[np.ndarray], tuple[float, np.ndarray]]
+
+
+def bfgs(f: Objective, x0: np.ndarray, *, max_iter: int, stop: Callable[[np.ndarray, float], bool] | None = None,
+         tol: float = 1e-10, on_iteration: Callable[[int, np.ndarray, float, float], None] | None = None,
+         ) -> tuple[np.ndarray, float, str, int]:
+    """Minimize f (value, gradient) from x0 by BFGS with :func:`weak_wolfe`; the inverse
+    Hessian restarts from a scaled identity when the direction stops descending (a kink).
+    Returns (x, f(x), status, iterations)."""
+    x = np.asarray(x0, dtype=float).copy()
+    fx, gx = f(x)
+    if not np.isfinite(fx):
+        return x, fx, "the starting point is outside the objective's domain", 0
+    eye = np.eye(len(x))
+    H = eye / max(1.0, np.linalg.norm(gx))
+    for it in range(1, max_iter + 1):
+        d = -H @ gx
+        if gx @ d >= 0:
+            H = eye / max(1.0, np.linalg.norm(gx))
+            d = -H @ gx
+        found = weak_wolfe(f, x, fx, gx, d)
+        if found is None:
+            return x, fx, "line search failed (a local minimum of the nonsmooth objective)", it - 1
+        t, fn, gn = found
+        s, y = t * d, gn - gx
+        x, gain, fx, gx = x + s, fx - fn, fn, gn
+        if on_iteration:
+            on_iteration(it, x, fx, float(np.linalg.norm(s)))
+        if stop is not None and stop(x, fx):
+            return x, fx, "target met", it
+        sy = s @ y
+        if sy > 1e-16 * np.linalg.norm(s) * np.linalg.norm(y):
+            V = eye - np.outer(s, y) / sy
+            H = V @ H @ V.T + np.outer(s, s) / sy
+        if gain < tol * max(1.0, abs(fx)):
+            return x, fx, "converged (no further decrease)", it
+    return x, fx, "maximum iterations", max_iter
+
+
+def exp_certificate(A: np.ndarray, slack: float = 1e-3) -> tuple[float, np.ndarray]:
+    """Lemma 1's margin µ = 1 − ρ̄² with ρ̄ = ρ(A)(1 + slack) and the W ≻ 0 solving
+    ρ̄² W − A W Aᵀ = I, so that (1 − µ)W − AWAᵀ = I ≻ 0 holds exactly."""
+    rb = spectral_radius(A) * (1 + slack)
+    W = solve_discrete_lyapunov(A / rb, np.eye(len(A)) / rb**2)
+    return 1 - rb**2, W
+
+
+@dataclass
+class _Counter:
+    """Plant evaluations, each a full A(ξ), B(ξ) with sensitivities, memoized on the last ξ."""
+
+    plant: Plant
+    evaluations: int = 0
+    _last: tuple | None = None
+
+    def __call__(self, xi: np.ndarray) -> Linearization:
+        if self._last is not None and np.array_equal(self._last[0], xi):
+            return self._last[1]
+        lin = self.plant(xi)
+        self.evaluations += 1
+        self._last = (xi.copy(), lin)
+        return lin
+
+
+def design_direct(plant: Plant, xi0: np.ndarray, kind: str, *, max_iter: int = 200,
+                  target_rho: float | None = None, max_rho: float = 1.0, scale: np.ndarray | None = None,
+                  on_iteration: Callback | None = None) -> tuple[DesignResult, dict]:
+    """BFGS on ρ(A(ξ)) (``kind`` "exp", stopping below ``target_rho`` if given) or on
+    ‖T_dc(ξ)‖²_H2 subject to ρ(A(ξ)) < max(max_rho, ρ of the start) ("h2", which needs a
+    stable start). ``scale`` sets the units z = ξ_free / scale, as in :func:`design_exp`.
+    Returns the result (the report's schema: one record per BFGS iteration) and the
+    certificate with the number of plant evaluations."""
+    t_start = time.perf_counter()
+    xi0 = np.array(xi0, dtype=float)
+    free = plant.free
+    d = np.ones(len(free)) if scale is None else np.asarray(scale, dtype=float)
+    evals = _Counter(plant)
+    first = evals(xi0)
+    initial = Evaluation.of(first)
+    cap = max(max_rho, initial.spectral_radius)
+
+    def xi_of(z: np.ndarray) -> np.ndarray:
+        xi = xi0.copy()
+        xi[free] = xi0[free] + d * z
+        return xi
+
+    if kind == "exp":
+        def f(z):
+            lin = evals(xi_of(z))
+            if not np.all(np.isfinite(lin.A)):
+                return float("inf"), np.zeros(len(z))
+            r, g = radius_gradient(lin.A, lin.dA)
+            return r, g * d
+        stop = None if target_rho is None else (lambda _z, fz: fz < target_rho)
+    elif kind == "h2":
+        if initial.spectral_radius >= 1:
+            return (DesignResult("h2", "not_converged", "the starting design is not exponentially stable "
+                                 f"(ρ = {initial.spectral_radius:.4f})", initial, initial, xi0, [], "bfgs"),
+                    {"plant_evaluations": evals.evaluations})
+
+        def f(z):
+            lin = evals(xi_of(z))
+            if not np.all(np.isfinite(lin.A)) or spectral_radius(lin.A) >= cap:
+                return float("inf"), np.zeros(len(z))
+            j, g = h2_squared_gradient(lin)
+            return j, g * d
+        stop = None
+    else:
+        raise ValueError(f"unknown design kind {kind!r}")
+
+    records: list[IterationRecord] = []
+    clock = [time.perf_counter()]
+
+    def record(it: int, z: np.ndarray, fz: float, step: float) -> None:
+        lin = evals(xi_of(z))
+        ev = Evaluation.of(lin)
+        now = time.perf_counter()
+        mu = 1 - ev.spectral_radius**2 if kind == "exp" else fz
+        rec = IterationRecord(it, ev.spectral_radius, ev.eigenvalues, ev.h2_norm, step, mu, float(z @ z),
+                              ev.spectral_radius, fz, "BFGS", 1, now - clock[0], now - clock[0])
+        clock[0] = now
+        records.append(rec)
+        if on_iteration:
+            on_iteration(rec, xi_of(z))
+
+    z, fz, status, _ = bfgs(f, np.zeros(len(free)), max_iter=max_iter, stop=stop, on_iteration=record)
+    xi = xi_of(z)
+    lin = evals(xi)
+    final = Evaluation.of(lin)
+    if kind == "exp":
+        converged = target_rho is None or final.spectral_radius < target_rho
+        mu, W = exp_certificate(lin.A)
+        cert = {"lemma1_mu": mu, "W_min_eigenvalue": float(np.linalg.eigvalsh(W).min()),
+                "W_condition": float(np.linalg.cond(W))}
+    else:
+        converged = final.h2_norm < initial.h2_norm and final.spectral_radius < cap
+        P = solve_discrete_lyapunov(lin.A, lin.B @ lin.B.T)
+        cert = {"h2_bound_mu": float(np.trace(lin.C @ P @ lin.C.T)), "h2_squared": h2_norm(lin.A, lin.B, lin.C) ** 2,
+                "rho_cap": cap}
+    cert |= {"plant_evaluations": evals.evaluations, "bfgs_status": status,
+             "seconds": time.perf_counter() - t_start}
+    result = DesignResult(kind, "converged" if converged else "not_converged", f"BFGS: {status}",
+                          initial, final, xi, records, "bfgs")
+    return result, cert
