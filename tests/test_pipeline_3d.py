@@ -75,3 +75,29 @@ def test_3d_design_walks_on_rigid_and_compliant_ground(tmp_path):
         assert res.exit_code == 0, res.output
         summary = json.loads((sim / "summary.json").read_text())["controller"]
         assert not summary["fell"] and summary["steps_completed"] == int(extra[-1])
+
+
+def test_heading_free_controller_is_designed_on_the_quotient(setup):
+    """A controller that reads neither the torso yaw nor an absolute yaw: rotating the state
+    about the vertical commutes with the stride map (DP e = e, exactly, for any ξ), and the
+    plant's chart drops that direction. The paper's layout reads the yaw: full chart."""
+    st, orbit, plant = setup
+    assert plant.heading is None and plant(st.layout.xi0).A.shape == (17, 17)
+    free = Study.open(config_path("studies", "biped3d-heading-free"))
+    quotient = PoincarePlant(free.model, orbit, free.layout)
+    k = free.model.heading_coordinate()
+    assert quotient.heading == k == st.model.coordinates.index("torso_yaw")
+    rng = np.random.default_rng(3)
+    xi = free.layout.xi0 + 0.05 * rng.normal(size=len(free.layout.xi0))
+    DP, _, dDP, _ = quotient.full_jacobians(xi)
+    e = np.eye(2 * st.model.n)[k]
+    assert np.abs(DP @ e - e).max() < 1e-9 and np.abs(dDP @ e).max() < 1e-9
+    lin = quotient(xi)
+    assert lin.A.shape == (16, 16)
+    # the quotient keeps every eigenvalue of the full map but the heading's 1
+    full = np.sort(np.abs(np.linalg.eigvals(quotient.chart.T @ DP @ quotient.chart)))
+    with_heading = np.sort(np.abs(np.linalg.eigvals(DP[np.ix_(*(2 * [np.r_[:2 * st.model.n]]))])))
+    assert np.isclose(with_heading, 1.0, atol=1e-8).any()
+    np.testing.assert_allclose(np.sort(np.abs(np.linalg.eigvals(lin.A))), full, rtol=1e-8, atol=1e-10)
+    # the nonlinear map: the rotated fixed point is a fixed point
+    np.testing.assert_allclose(quotient.stride(orbit.x_star + 0.1 * e, xi), orbit.x_star + 0.1 * e, atol=1e-7)

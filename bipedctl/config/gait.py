@@ -32,6 +32,11 @@ class GaitSpec(BaseModel):
     # swing foot's horizontal speed at impact [m/s] at most (None: free). A rigid impact stops
     # any sliding foot at once; soft ground lets it slide while the contact builds up.
     landing_tangential_velocity: float | None = Field(None, ge=0)
+    # every coordinate's |q̈| at touchdown at most [rad/s²] (None: free). The impact time moves
+    # with any perturbation; the pre-impact state moves by ẋ δt, so a swing leg still
+    # accelerating hard at touchdown (200 rad/s² at the knee on the unconstrained optimum)
+    # turns millisecond timing errors into rad/s velocity errors through the impact.
+    landing_acceleration: float | None = Field(None, gt=0)
     max_iter: PositiveInt = 3000
     expand: bool = False  # expand the whole NLP to SX (faster iterations, slow and big to build)
     fixed_point_tol: PositiveFloat = 1e-7

@@ -156,6 +156,10 @@ class ControllerLayout:
         return np.array([b.offset + k for b in self.blocks if b.free
                          for k in range(b.shape[0] * b.shape[1])], dtype=int)
 
+    def measured(self) -> set[str]:
+        """Every coordinate and global variable some subsystem's law reads."""
+        return {v for s in self.subsystems for v in (*s.coordinates, *s.global_variables)}
+
     def local(self, name: str) -> LocalSignals:
         return next(s for s in self.subsystems if s.name == name)
 

@@ -266,6 +266,8 @@ def _step(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str, c:
     tr.add(Fn[2, :], spec.min_normal_force * weight, np.inf)
     tr.add(spec.friction**2 * Fn[2, :] ** 2 - Fn[0, :] ** 2 - Fn[1, :] ** 2, 0, np.inf)
     tr.add(cs.DM(c).T @ X[n:, :], 0.05, np.inf)  # θ strictly increasing
+    if spec.landing_acceleration is not None:  # q̈ at the last RK4 stage, t = T
+        tr.add(A[3 * n:, N - 1], -spec.landing_acceleration, spec.landing_acceleration)
     qd_act = X[n:, :N][model.index(model.actuators), :]
     tr.add(U * qd_act - (Pp - Pm), 0, 0)
     mgl = weight * 0.9275

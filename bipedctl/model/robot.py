@@ -129,6 +129,19 @@ class RobotModel:
                 return k
         return None
 
+    def heading_coordinate(self) -> int | None:
+        """Index in q of the heading: the base's first rotation when it is about the vertical
+        (Z-Y-X order), so that q_k ↦ q_k + δ rotates the whole robot about the world z axis.
+        The dynamics, the guard and the impact maps do not change under that rotation."""
+        rot = self.spec.base.rotation
+        k = self.base_rotation_about("z")
+        return 0 if rot and k == 0 else None
+
+    def heading_dependent_globals(self) -> list[str]:
+        """The global variables a heading change moves: the absolute yaw angles (roll and pitch
+        of Z-Y-X Euler angles do not depend on the heading)."""
+        return [g.name for g in self.spec.global_variables if g.angle == "yaw"]
+
     def torso_angles(self) -> dict[str, int]:
         """{"torso_yaw": index in q, "torso_roll": …} for the base rotations the spec has."""
         found = {"torso_yaw": self.base_rotation_about("z"), "torso_roll": self.base_rotation_about("y")}

@@ -198,7 +198,8 @@ class StancePhase:
 class PoincarePlant:
     """ξ ↦ Linearization(A, B, C, ∂A/∂ξ, ∂B/∂ξ) of P(x, ξ, d) = φ_R(Δ_LR(φ_L(Δ_RL(x))) + d)
     on S_{R→L}, in the chart x = x* + U s of the section (U: orthonormal basis of the
-    guard's tangent space at x*, so A is (2n−1)×(2n−1)). d enters the post-impact
+    guard's tangent space at x*, so A is (2n−1)×(2n−1); (2n−2)×(2n−2) on the quotient by
+    the heading when the controller does not read it, see ``_invariant_heading``). d enters the post-impact
     velocities (``channels``), c = C x is the COM velocity at the section (``output``
     "com_velocity") or the whole state x − x* ("state")."""
 
@@ -220,7 +221,11 @@ class PoincarePlant:
             xp = cs.vertcat(x[:n], m[f"impact_{s}{OTHER[s]}"](x[:n], x[n:])[0])
             self.impact_jac[s] = cs.Function("Dimpact", [x], [xp, cs.jacobian(xp, x)])
         self.x_star = self.orbit.x_star
-        self.chart = null_space(self.phases["R"].h_x[None, :])  # (2n, 2n−1)
+        self.heading = self._invariant_heading()
+        normals = [self.phases["R"].h_x]
+        if self.heading is not None:  # the quotient by the heading: its offset is not a state
+            normals.append(np.eye(2 * n)[self.heading])
+        self.chart = null_space(np.array(normals))  # (2n, 2n−1), or (2n, 2n−2) without the heading
         if self.output == "state":
             self.C_full = np.eye(2 * n)
         elif self.output == "com_velocity":
@@ -229,6 +234,25 @@ class PoincarePlant:
             self.C_full = _np(cs.Function("C", [x], [cs.jacobian(vcom, x)])(self.x_star))
         else:
             raise ValueError(f"unknown output {self.output!r}")
+
+    def _invariant_heading(self) -> int | None:
+        """The heading's index in q when the closed loop cannot see it, else None.
+
+        When no subsystem measures the heading (nor an absolute yaw) and θ does not contain it,
+        rotating a state about the vertical rotates its whole future: DP e_k = e_k, an
+        eigenvalue 1 that no ξ moves. The map is then designed on the quotient (the chart's
+        complement of e_k): the walk may end on any heading, and every other direction must
+        converge. Stabilizing the heading itself, with point feet that exert no yaw moment,
+        takes large gains on a weakly controllable mode."""
+        m, k = self.model, self.model.heading_coordinate()
+        if k is None:
+            return None
+        seen = self.layout.measured()
+        if m.coordinates[k] in seen or seen & set(m.heading_dependent_globals()):
+            return None
+        if any(abs(self.orbit.phase(s).law.c[k]) > 0 for s in ("R", "L")):
+            return None
+        return k
 
     def impact(self, stance: str, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         xp, J = self.impact_jac[stance](x)

@@ -1,0 +1,128 @@
+"""The direct BFGS design (bmi/direct.py): exact gradients of ρ and of the H2 norm against
+central differences, a known nonsmooth minimum of ρ, certificates, and the CLI path."""
+
+import json
+
+import numpy as np
+import pytest
+
+from bipedctl.bmi import h2_norm, spectral_radius
+from bipedctl.bmi.direct import design_direct, exp_certificate, h2_squared_gradient, radius_gradient
+from bipedctl.bmi.linear import Linearization
+from bipedctl.bmi.plants import MatrixPlant
+
+
+def _central(f, x, h=1e-6):
+    return np.array([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(len(x))])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_radius_gradient_matches_central_differences(seed):
+    p = MatrixPlant.random(7, 9, rho=1.2, seed=seed, quadratic=0.05)
+    xi = 0.2 * np.random.default_rng(seed).normal(size=9)
+    lin = p(xi)
+    r, g = radius_gradient(lin.A, lin.dA)
+    assert r == pytest.approx(spectral_radius(lin.A))
+    fd = _central(lambda z: spectral_radius(p(z).A), xi)
+    np.testing.assert_allclose(g, fd, rtol=1e-4, atol=1e-7)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_h2_gradient_matches_central_differences(seed):
+    """Both terms (through A and through B) matter: a missing one or a sign fails."""
+    p = MatrixPlant.random(6, 8, rho=0.8, seed=seed, quadratic=0.05)
+    xi = 0.1 * np.random.default_rng(seed).normal(size=8)
+    j, g = h2_squared_gradient(p(xi))
+    assert j == pytest.approx(h2_norm(p(xi).A, p(xi).B, p(xi).C) ** 2, rel=1e-10)
+    fd = _central(lambda z: h2_norm(p(z).A, p(z).B, p(z).C) ** 2, xi)
+    np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-8 * abs(j))
+    frozen_b = Linearization(p(xi).A, p(xi).B, p(xi).C, p(xi).dA, 0 * p(xi).dB)
+    assert np.abs(h2_squared_gradient(frozen_b)[1] - fd).max() > 1e-3 * np.abs(fd).max()
+
+
+class _TwoByTwo:
+    """A(ξ) = [[a, 1], [ξ, b]]: real eigenvalues (a+b)/2 ± √(((a−b)/2)² + ξ) for ξ above
+    −((a−b)/2)², a complex pair of modulus √(ab − ξ) below; min ρ = |a+b|/2, at the kink
+    ξ = −((a−b)/2)² where the eigenvalues coalesce."""
+
+    free = np.array([0])
+
+    def __init__(self, a: float, b: float) -> None:
+        self.a, self.b = a, b
+
+    def __call__(self, xi):
+        A = np.array([[self.a, 1.0], [xi[0], self.b]])
+        dA = np.array([[[0.0, 0.0], [1.0, 0.0]]])
+        return Linearization(A, np.eye(2), np.eye(2), dA, np.zeros((1, 2, 2)))
+
+
+def test_bfgs_finds_the_known_nonsmooth_minimum_of_rho():
+    plant = _TwoByTwo(0.9, 0.1)
+    res, cert = design_direct(plant, np.array([0.3]), "exp")
+    assert res.final.spectral_radius == pytest.approx(0.5, abs=2e-3)
+    assert res.xi[0] == pytest.approx(-0.16, abs=5e-3)
+    assert cert["plant_evaluations"] > 0
+
+
+def test_exp_design_reaches_the_target_with_a_certificate():
+    p = MatrixPlant.random(8, 20, rho=1.7, seed=4, quadratic=0.02)
+    res, cert = design_direct(p, np.zeros(20), "exp", target_rho=0.65)
+    assert res.status == "converged" and res.final.spectral_radius < 0.65
+    A = p(res.xi).A
+    mu, W = exp_certificate(A)
+    lhs = (1 - mu) * W - A @ W @ A.T
+    assert np.linalg.eigvalsh(lhs).min() > 0  # (1 − µ)W − AWAᵀ ≻ 0 at the design
+    assert np.sqrt(1 - mu) == pytest.approx(spectral_radius(A), rel=2e-3)  # Lemma 1's µ, up to the slack
+    assert np.sqrt(1 - mu) > spectral_radius(A)  # and never below ρ: no µ certifies more
+
+
+def test_h2_design_keeps_the_stability_cap_and_reaches_a_stationary_point():
+    p = MatrixPlant.random(6, 10, rho=0.7, seed=2)
+    xi0 = np.zeros(10)
+    res, cert = design_direct(p, xi0, "h2", max_rho=0.95, max_iter=500)
+    lin = p(res.xi)
+    assert res.final.h2_norm < 0.8 * res.initial.h2_norm
+    assert spectral_radius(lin.A) < 0.95
+    assert cert["h2_bound_mu"] == pytest.approx(h2_norm(lin.A, lin.B, lin.C) ** 2, rel=1e-9)
+    j, g = h2_squared_gradient(lin)
+    if spectral_radius(lin.A) < 0.94:  # interior minimum: the gradient vanishes there
+        assert np.linalg.norm(g) < 1e-4 * j
+
+
+def test_h2_design_refuses_an_unstable_start():
+    p = MatrixPlant.random(5, 6, rho=1.3, seed=0)
+    res, _ = design_direct(p, np.zeros(6), "h2")
+    assert res.status == "not_converged" and "not exponentially stable" in res.reason
+
+
+def test_design_with_bfgs_through_the_cli(tmp_path, orbit):
+    """The planar study, ``design exp --method bfgs`` then ``design h2 --method bfgs``."""
+    from typer.testing import CliRunner
+
+    from bipedctl.cli.main import app
+    from bipedctl.config.loader import config_path
+
+    study = str(config_path("studies", "biped2d-exp"))
+    out = tmp_path / "exp"
+    res = CliRunner().invoke(app, ["design", "exp", study, "--method", "bfgs", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["status"] == "converged" and rep["final"]["spectral_radius"] < rep["settings"]["target_rho"]
+    assert rep["step_mode"] == "bfgs" and rep["direct"]["plant_evaluations"] >= len(rep["iterations"])
+    h2 = tmp_path / "h2"
+    res = CliRunner().invoke(app, ["design", "h2", study, "--from", str(out), "--method", "bfgs", "--out", str(h2)])
+    assert res.exit_code == 0, res.output
+    rep2 = json.loads((h2 / "report.json").read_text())
+    assert rep2["final"]["h2_norm"] < rep2["initial"]["h2_norm"]
+    assert rep2["final"]["spectral_radius"] < max(rep2["settings"]["max_rho"], rep["final"]["spectral_radius"])
+
+
+def test_bad_method_is_a_config_error(tmp_path):
+    from typer.testing import CliRunner
+
+    from bipedctl.cli.main import app
+
+    out = tmp_path / "x"
+    res = CliRunner().invoke(app, ["design", "exp", "--method", "newton", "--out", str(out)])
+    assert res.exit_code == 2 and "--method" in res.output and "Traceback" not in res.output
+    assert not out.exists()
