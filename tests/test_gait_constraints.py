@@ -51,3 +51,31 @@ def test_3d_gait_is_symmetric(name):
     xL = L.nodes[:, -1]
     qd = np.array(m["impact_LR"](xL[:n], xL[n:])[0]).ravel()
     np.testing.assert_allclose(np.concatenate([xL[:n], qd]), orbit.phase("R").nodes[:, 0], atol=1e-8)
+
+
+def test_landing_options_hold_on_the_solved_planar_gait(model2d):
+    """clearance_profile "parabola" bounds the swing foot from below at every node, and
+    landing_acceleration bounds every |q̈| at touchdown; both bind on the planar optimum
+    (the unconstrained one skims lower and lands with larger accelerations)."""
+    import bipedctl.gait.optimize as opt
+
+    base = load_gait(config_path("gaits", "biped2d-0.6"))
+    n = model2d.n
+    free = opt.to_orbit(model2d, opt.solve_gait(model2d, base.model_copy(update={"intervals": 30})))
+    spec = base.model_copy(update={"intervals": 30, "clearance_profile": "parabola", "landing_acceleration": 8.0})
+    orbit = opt.to_orbit(model2d, opt.solve_gait(model2d, spec))
+
+    def heights_and_end_acceleration(orb):
+        ph = orb.phase("R")
+        X = ph.nodes
+        z = np.array([float(np.array(model2d["feet_R"](X[:n, k], X[n:, k])[1])[2, 0]) for k in range(X.shape[1])])
+        q, v = X[:n, -1], X[n:, -1]
+        acc = np.array(model2d["forward_dynamics_R"](q, v, ph.law(q))).ravel()
+        return z, acc
+
+    z_free, a_free = heights_and_end_acceleration(free)
+    z, acc = heights_and_end_acceleration(orbit)
+    s = np.linspace(0, 1, len(z))
+    assert np.all(z[1:-1] >= 4 * spec.clearance * s[1:-1] * (1 - s[1:-1]) - 2e-3)  # the refined grid, between nodes
+    assert np.abs(acc).max() <= spec.landing_acceleration * 1.05
+    assert np.abs(a_free).max() > spec.landing_acceleration or np.any(z_free < 4 * spec.clearance * s * (1 - s) - 2e-3)

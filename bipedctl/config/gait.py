@@ -17,6 +17,10 @@ class GaitSpec(BaseModel):
     friction: PositiveFloat = 0.6
     torque_limit: PositiveFloat = 250.0  # [N m], every actuator
     clearance: float = Field(0.04, ge=0)  # swing-foot height at mid-step [m]
+    # "mid": the clearance at mid-step only; "parabola": z_swing ≥ 4 c s(1 − s) at every node
+    # (s = t/T). With "mid" the optimum skims 1.3 cm above the ground for the last third of
+    # the step, so a 0.02 rad lean lands the foot early (steps 30% short on rigid ground).
+    clearance_profile: Literal["mid", "parabola"] = "mid"
     min_normal_force: float = Field(0.2, ge=0)  # fraction of body weight
     step_width: float | None = Field(None, ge=0)  # lateral foot distance [m] (3D)
     intervals: PositiveInt = 60  # RK4 shooting intervals per step in the NLP

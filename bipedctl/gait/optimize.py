@@ -262,7 +262,11 @@ def _step(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str, c:
     tr.add(chain[:, 1:] - chain[:, :-1], 0, 0)
     tr.add(R, 0, 0)  # dynamics at every RK4 stage
     tr.add(Psw[2, 1:], 0.002, np.inf)  # swing foot above the ground ...
-    tr.add(Psw[2, N // 2], spec.clearance, np.inf)  # ... with the clearance at mid-step
+    if spec.clearance_profile == "parabola":  # ... under a parabola of height `clearance`
+        frac = np.arange(1, N) / N
+        tr.add(Psw[2, 1:] - cs.DM(4 * spec.clearance * frac * (1 - frac)).T, 0, np.inf)
+    else:  # ... with the clearance at mid-step
+        tr.add(Psw[2, N // 2], spec.clearance, np.inf)
     tr.add(Fn[2, :], spec.min_normal_force * weight, np.inf)
     tr.add(spec.friction**2 * Fn[2, :] ** 2 - Fn[0, :] ** 2 - Fn[1, :] ** 2, 0, np.inf)
     tr.add(cs.DM(c).T @ X[n:, :], 0.05, np.inf)  # θ strictly increasing

@@ -1,0 +1,144 @@
+"""The BMI iteration (29) and the direct BFGS design (bmi/direct.py) side by side; prints its
+figures and writes results/bench_direct.json.
+
+    python bench/bench_direct.py            # matrix families and the 3D default plant (≈ 10 min)
+    python bench/bench_direct.py --quick    # matrix families only
+
+Matrix families are built here (not with MatrixPlant.random): ρ(A0) = 1.7, A_k ~ N(0, 0.1²)
+dense, a quadratic term 0.02 ξ_k² Q_k, start ξ⁰ = 0. For each method: seconds and plant
+evaluations until ρ < 0.9 and < 0.65, the minimum ρ found, and the H2 reduction from the
+same stable start under ρ ≤ 0.9. The 3D rows use the default study's plant (0.16 s per
+evaluation) and, for H2, its shipped exp design as the start.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bipedctl.bmi import design_exp, design_h2
+from bipedctl.bmi.direct import design_direct
+from bipedctl.bmi.linear import h2_norm, spectral_radius
+from bipedctl.bmi.plants import MatrixPlant
+
+
+class Counted:
+    """A plant that records (seconds since start, evaluations, ρ) at every evaluation."""
+
+    def __init__(self, plant) -> None:
+        self.plant, self.free, self.trace, self.t0 = plant, plant.free, [], time.perf_counter()
+
+    def __call__(self, xi):
+        lin = self.plant(xi)
+        self.trace.append((time.perf_counter() - self.t0, spectral_radius(lin.A)))
+        return lin
+
+    def first_below(self, target: float) -> dict:
+        best = np.minimum.accumulate([r for _, r in self.trace])
+        hit = np.flatnonzero(best < target)
+        if not hit.size:
+            return {"seconds": None, "evaluations": None}
+        k = int(hit[0])
+        return {"seconds": round(self.trace[k][0], 3), "evaluations": k + 1}
+
+
+def family(n: int, p: int, seed: int) -> MatrixPlant:
+    rng = np.random.default_rng(1000 + seed)
+    A0 = rng.normal(size=(n, n))
+    A0 *= 1.7 / np.max(np.abs(np.linalg.eigvals(A0)))
+    return MatrixPlant(A0, 0.1 * rng.normal(size=(p, n, n)), 0.3 * rng.normal(size=(n, n)),
+                       0.03 * rng.normal(size=(p, n, n)), rng.normal(size=(3, n)), np.arange(p),
+                       qA=0.02 * rng.normal(size=(p, n, n)))
+
+
+def exp_runs(plant, xi0, scale=None, bmi_w: float = 5.0) -> dict:
+    out = {}
+    for name in ("bmi", "bfgs"):
+        c = Counted(plant)
+        t0 = time.perf_counter()
+        if name == "bmi":
+            res = design_exp(c, xi0, w=bmi_w, max_iter=30, target_rho=0.65, scale=scale)
+        else:
+            res, _ = design_direct(c, xi0, "exp", target_rho=0.65, max_iter=2000, scale=scale)
+        out[name] = {"to_0.9": c.first_below(0.9), "to_0.65": c.first_below(0.65),
+                     "final_rho": res.final.spectral_radius, "seconds": round(time.perf_counter() - t0, 3),
+                     "evaluations": len(c.trace), "status": res.status}
+    c = Counted(plant)
+    t0 = time.perf_counter()
+    res, cert = design_direct(c, xi0, "exp", max_iter=1000, scale=scale)
+    out["bfgs_minimum"] = {"rho": res.final.spectral_radius, "evaluations": len(c.trace),
+                           "seconds": round(time.perf_counter() - t0, 3), "status": cert["bfgs_status"]}
+    return out
+
+
+def h2_runs(plant, xi_stable, scale=None, bmi_iter: int = 8, bfgs_iter: int = 300) -> dict:
+    lin = plant(xi_stable)
+    h0 = h2_norm(lin.A, lin.B, lin.C)
+    out = {"start_h2": h0, "start_rho": spectral_radius(lin.A)}
+    for name in ("bmi", "bfgs"):
+        c = Counted(plant)
+        t0 = time.perf_counter()
+        if name == "bmi":
+            res = design_h2(c, xi_stable, w=0.1, max_iter=bmi_iter, max_rho=0.9, scale=scale)
+        else:
+            res, _ = design_direct(c, xi_stable, "h2", max_rho=0.9, max_iter=bfgs_iter, scale=scale)
+        out[name] = {"h2": res.final.h2_norm, "reduction": 1 - res.final.h2_norm / h0,
+                     "rho": res.final.spectral_radius, "seconds": round(time.perf_counter() - t0, 2),
+                     "evaluations": len(c.trace)}
+    return out
+
+
+def matrices() -> list[dict]:
+    rows = []
+    for n, p, k in ((8, 20, 5), (17, 78, 3), (27, 275, 1)):
+        for seed in range(k):
+            plant = family(n, p, seed)
+            row = {"n": n, "p": p, "seed": seed, "exp": exp_runs(plant, np.zeros(p))}
+            stable = design_direct(plant, np.zeros(p), "exp", target_rho=0.85, max_iter=2000)[0].xi
+            row["h2"] = h2_runs(plant, stable)
+            rows.append(row)
+            e, h = row["exp"], row["h2"]
+            print(f"n {n:2d} p {p:3d} #{seed}: to 0.65 BMI {e['bmi']['to_0.65']} BFGS {e['bfgs']['to_0.65']}; "
+                  f"min ρ BFGS {e['bfgs_minimum']['rho']:.3f} (BMI stopped at {e['bmi']['final_rho']:.3f}); "
+                  f"H2 −{100 * h['bmi']['reduction']:.0f}% BMI ({h['bmi']['seconds']} s) vs "
+                  f"−{100 * h['bfgs']['reduction']:.0f}% BFGS ({h['bfgs']['seconds']} s)", flush=True)
+    return rows
+
+
+def robot_3d() -> dict:
+    from bipedctl.cli.study import Study
+    from bipedctl.config.loader import config_path
+
+    st = Study.open(config_path("studies", "biped3d-exp"))
+    orbit = st.orbit()
+    plant = st.plant(orbit)
+    scale = st.layout.parameter_scale[plant.free]
+    xi0 = st.layout.xi0
+    exp = exp_runs(plant, xi0, scale)
+    print(f"3D exp: to 0.65 BMI {exp['bmi']['to_0.65']}, BFGS {exp['bfgs']['to_0.65']}; "
+          f"to 0.9 BMI {exp['bmi']['to_0.9']}, BFGS {exp['bfgs']['to_0.9']}; BFGS min ρ "
+          f"{exp['bfgs_minimum']['rho']:.3f} in {exp['bfgs_minimum']['seconds']} s", flush=True)
+    shipped = Study.open(config_path("studies", "biped3d-exp"), Path("results/biped3d-exp/controller.yaml"))
+    h2 = h2_runs(plant, shipped.layout.xi0, scale)
+    print(f"3D H2 from the shipped exp design ({h2['start_h2']:.3f}): BMI −{100 * h2['bmi']['reduction']:.0f}% "
+          f"in {h2['bmi']['seconds']} s (ρ {h2['bmi']['rho']:.3f}), BFGS −{100 * h2['bfgs']['reduction']:.0f}% "
+          f"in {h2['bfgs']['seconds']} s (ρ {h2['bfgs']['rho']:.3f})", flush=True)
+    return {"exp": exp, "h2": h2}
+
+
+def main() -> None:
+    quick = "--quick" in sys.argv
+    res = {"matrices": matrices()}
+    if not quick:
+        res["biped3d"] = robot_3d()
+    out = Path("results/bench_direct.json")
+    out.write_text(json.dumps(res, indent=2) + "\n")
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
