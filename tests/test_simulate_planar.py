@@ -129,3 +129,15 @@ def test_falls_end_the_run_cleanly_and_say_why(study, orbit, kwargs, x_scale, re
     x0[n:] *= x_scale
     r = RigidSimulator(study.model, orbit, study.layout, study.layout.xi0, **kwargs).run(x0, 5)
     assert r.fell and r.reason == reason and r.steps == 0
+
+
+def test_a_stalled_step_is_a_fall_with_its_reason(study, orbit, designed):
+    """A step that needs more dynamics evaluations than ``max_evaluations`` ends the walk with
+    its own reason instead of running on (a stiff failing 3D step once ran for 30 minutes)."""
+    _, res = designed
+    sim = RigidSimulator(study.model, orbit, study.layout, res.xi)
+    sim.max_evaluations = 50
+    r = sim.run(steps=3)
+    assert r.fell and r.steps == 0 and "integrator stalled" in r.reason
+    sim.max_evaluations = 200_000
+    assert not sim.run(steps=3).fell

@@ -61,6 +61,10 @@ def hip_height_limit(model: RobotModel, orbit: Orbit, fraction: float = 0.8) -> 
     return fraction * min(heights)
 
 
+class _Stalled(Exception):
+    """One step needed more dynamics evaluations than any walk does (a near-singular state)."""
+
+
 class RigidSimulator:
     """Two-phase closed loop, many steps, disturbances on the post-impact velocities."""
 
@@ -74,6 +78,8 @@ class RigidSimulator:
         self.model, self.orbit, self.friction = model, orbit, friction
         self.laws = {s: PhaseLaw(model, orbit, layout, s, xi, torque_limit) for s in ("R", "L")}
         self.rtol = rtol
+        # a step takes a few thousand evaluations; a stiff, failing one once ran for 30 min
+        self.max_evaluations = 200_000
         self.min_hip_height = hip_height_limit(model, orbit) if min_hip_height is None else min_hip_height
         self.x_star = orbit.x_star
         self.v_star = self._vcom("R", self.x_star)
@@ -94,11 +100,14 @@ class RigidSimulator:
     def _phase(self, s: str, x0: np.ndarray):
         m, n = self.model, self.model.n
         dyn = self._dyn[s]
-        memo = {}
+        memo, calls = {}, [0]
 
         def accel_force(x):  # the events ask for the same points the integrator visited
             key = x.tobytes()
             if key not in memo:
+                calls[0] += 1
+                if calls[0] > self.max_evaluations:
+                    raise _Stalled
                 memo.clear()
                 memo[key] = dyn(x)
             return memo[key]
@@ -131,6 +140,13 @@ class RigidSimulator:
         def fall(events: list[np.ndarray]) -> str:  # the reason of the check that fired
             return "fell: " + next(why for why, e in zip(checks, events, strict=True) if e.size)
 
+        try:
+            return self._integrate(rhs, guard, checks, fall, x0)
+        except _Stalled:
+            why = f"fell: the integrator stalled (over {self.max_evaluations} dynamics evaluations in one step)"
+            return solve_ivp(lambda _t, x: np.zeros_like(x), (0, 0), x0), why
+
+    def _integrate(self, rhs, guard, checks, fall, x0):
         # the swing foot starts on the ground: only count the guard after it has lifted
         t_min = 0.2 * self.T
         pre = solve_ivp(rhs, (0, t_min), x0, method="DOP853", rtol=self.rtol, atol=self.rtol,
