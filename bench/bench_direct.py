@@ -55,7 +55,7 @@ def family(n: int, p: int, seed: int) -> MatrixPlant:
                        qA=0.02 * rng.normal(size=(p, n, n)))
 
 
-def exp_runs(plant, xi0, scale=None, bmi_w: float = 5.0) -> dict:
+def exp_runs(plant, xi0, scale=None, bmi_w: float = 5.0, min_iter: int = 1000) -> dict:
     out = {}
     for name in ("bmi", "bfgs"):
         c = Counted(plant)
@@ -69,7 +69,7 @@ def exp_runs(plant, xi0, scale=None, bmi_w: float = 5.0) -> dict:
                      "evaluations": len(c.trace), "status": res.status}
     c = Counted(plant)
     t0 = time.perf_counter()
-    res, cert = design_direct(c, xi0, "exp", max_iter=1000, scale=scale)
+    res, cert = design_direct(c, xi0, "exp", max_iter=min_iter, scale=scale)
     out["bfgs_minimum"] = {"rho": res.final.spectral_radius, "evaluations": len(c.trace),
                            "seconds": round(time.perf_counter() - t0, 3), "status": cert["bfgs_status"]}
     return out
@@ -118,7 +118,7 @@ def robot_3d() -> dict:
     plant = st.plant(orbit)
     scale = st.layout.parameter_scale[plant.free]
     xi0 = st.layout.xi0
-    exp = exp_runs(plant, xi0, scale)
+    exp = exp_runs(plant, xi0, scale, min_iter=300)  # 300 BFGS iterations ≈ 1–2 min here
     print(f"3D exp: to 0.65 BMI {exp['bmi']['to_0.65']}, BFGS {exp['bfgs']['to_0.65']}; "
           f"to 0.9 BMI {exp['bmi']['to_0.9']}, BFGS {exp['bfgs']['to_0.9']}; BFGS min ρ "
           f"{exp['bfgs_minimum']['rho']:.3f} in {exp['bfgs_minimum']['seconds']} s", flush=True)
