@@ -55,7 +55,7 @@ def family(n: int, p: int, seed: int) -> MatrixPlant:
                        qA=0.02 * rng.normal(size=(p, n, n)))
 
 
-def exp_runs(plant, xi0, scale=None, bmi_w: float = 5.0, min_iter: int = 1000) -> dict:
+def exp_runs(plant, xi0, scale=None, bmi_w: float = 5.0, min_iter: int = 1000, bfgs_iter: int = 2000) -> dict:
     out = {}
     for name in ("bmi", "bfgs"):
         c = Counted(plant)
@@ -63,7 +63,7 @@ def exp_runs(plant, xi0, scale=None, bmi_w: float = 5.0, min_iter: int = 1000) -
         if name == "bmi":
             res = design_exp(c, xi0, w=bmi_w, max_iter=30, target_rho=0.65, scale=scale)
         else:
-            res, _ = design_direct(c, xi0, "exp", target_rho=0.65, max_iter=2000, scale=scale)
+            res, _ = design_direct(c, xi0, "exp", target_rho=0.65, max_iter=bfgs_iter, scale=scale)
         out[name] = {"to_0.9": c.first_below(0.9), "to_0.65": c.first_below(0.65),
                      "final_rho": res.final.spectral_radius, "seconds": round(time.perf_counter() - t0, 3),
                      "evaluations": len(c.trace), "status": res.status}
@@ -94,12 +94,13 @@ def h2_runs(plant, xi_stable, scale=None, bmi_iter: int = 8, bfgs_iter: int = 30
 
 def matrices() -> list[dict]:
     rows = []
-    for n, p, k in ((8, 20, 5), (17, 78, 3), (27, 275, 1)):
+    # at n = 27, p = 275 one BMI H2 step takes minutes: one step there
+    for n, p, k, h2_iter in ((8, 20, 5, 8), (17, 78, 3, 8), (27, 275, 1, 1)):
         for seed in range(k):
             plant = family(n, p, seed)
             row = {"n": n, "p": p, "seed": seed, "exp": exp_runs(plant, np.zeros(p))}
             stable = design_direct(plant, np.zeros(p), "exp", target_rho=0.85, max_iter=2000)[0].xi
-            row["h2"] = h2_runs(plant, stable)
+            row["h2"] = h2_runs(plant, stable, bmi_iter=h2_iter)
             rows.append(row)
             e, h = row["exp"], row["h2"]
             print(f"n {n:2d} p {p:3d} #{seed}: to 0.65 BMI {e['bmi']['to_0.65']} BFGS {e['bfgs']['to_0.65']}; "
@@ -118,7 +119,7 @@ def robot_3d() -> dict:
     plant = st.plant(orbit)
     scale = st.layout.parameter_scale[plant.free]
     xi0 = st.layout.xi0
-    exp = exp_runs(plant, xi0, scale, min_iter=300)  # 300 BFGS iterations ≈ 1–2 min here
+    exp = exp_runs(plant, xi0, scale, min_iter=300, bfgs_iter=300)  # at 0.16 s per evaluation
     print(f"3D exp: to 0.65 BMI {exp['bmi']['to_0.65']}, BFGS {exp['bfgs']['to_0.65']}; "
           f"to 0.9 BMI {exp['bmi']['to_0.9']}, BFGS {exp['bfgs']['to_0.9']}; BFGS min ρ "
           f"{exp['bfgs_minimum']['rho']:.3f} in {exp['bfgs_minimum']['seconds']} s", flush=True)
@@ -132,11 +133,12 @@ def robot_3d() -> dict:
 
 def main() -> None:
     quick = "--quick" in sys.argv
+    out = Path("results/bench_direct.json")
     res = {"matrices": matrices()}
+    out.write_text(json.dumps(res, indent=2) + "\n")  # the matrix rows survive a stopped 3D part
     if not quick:
         res["biped3d"] = robot_3d()
-    out = Path("results/bench_direct.json")
-    out.write_text(json.dumps(res, indent=2) + "\n")
+        out.write_text(json.dumps(res, indent=2) + "\n")
     print(f"wrote {out}")
 
 
