@@ -133,9 +133,7 @@ class RobotModel:
         """Index in q of the heading: the base's first rotation when it is about the vertical
         (Z-Y-X order), so that q_k ↦ q_k + δ rotates the whole robot about the world z axis.
         The dynamics, the guard and the impact maps do not change under that rotation."""
-        rot = self.spec.base.rotation
-        k = self.base_rotation_about("z")
-        return 0 if rot and k == 0 else None
+        return 0 if self.base_rotation_about("z") == 0 else None
 
     def heading_dependent_globals(self) -> list[str]:
         """The global variables a heading change moves: the absolute yaw angles (roll and pitch
