@@ -18,6 +18,7 @@ from bipedctl.config.contact import CONTACT_SPECS, MujocoContactSpec
 from bipedctl.config.errors import ConfigError
 from bipedctl.config.loader import load_spec
 from bipedctl.gait import load_gait
+from bipedctl.model.legs import leg
 from bipedctl.report.animation import stick_figure_gif
 from bipedctl.report.meta import provenance
 from bipedctl.sim import CompliantSimulator, RigidSimulator, SimulationResult
@@ -181,7 +182,8 @@ def _plots(st: Study, results: dict[str, SimulationResult], out: Path) -> None:
     import matplotlib.pyplot as plt
 
     names, n = st.model.coordinates, st.model.n
-    wanted = [c for c in ("torso_yaw", "torso_roll", "torso_pitch", "left_hip_roll") if c in names]
+    swing_roll = leg(st.model.spec, "left").hip_roll  # the paper's Figs. 4, 6, 7: torso and hip roll
+    wanted = [r.name for r in st.model.spec.base.rotation] + ([swing_roll.name] if swing_roll else [])
     r = results["controller"]
     fig, axes = plt.subplots(1, len(wanted) + 1, figsize=(4 * (len(wanted) + 1), 3.6))
     for ax, c in zip(axes, wanted, strict=False):

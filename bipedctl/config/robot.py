@@ -140,6 +140,9 @@ class RobotSpec(Strict):
     feet: dict[Literal["right", "left"], Foot]
     global_variables: list[GlobalVariable] = []
     subsystems: dict[Name, Subsystem]
+    # mirror partners {joint: joint} where the legs' tree does not give them (legs of
+    # different joint counts); by default the k-th joint of one leg mirrors the k-th of the other
+    mirror: dict[Name, Name] = {}
 
     # ---- derived layout -------------------------------------------------
     def ordered_links(self) -> list[Link]:
@@ -208,6 +211,10 @@ class RobotSpec(Strict):
                 errs.append((f"feet.{side}.link", f"unknown link {foot.link!r}"))
         if set(self.feet) != {"right", "left"}:
             errs.append(("feet", "both 'right' and 'left' feet are required"))
+        for a, b in self.mirror.items():
+            for name in (a, b):
+                if name not in coords:
+                    errs.append((f"mirror.{a}", f"unknown coordinate {name!r}"))
         gv_names = [g.name for g in self.global_variables]
         for i, g in enumerate(self.global_variables):
             if g.link not in by_name:

@@ -30,25 +30,18 @@ from bipedctl.config.gait import GaitSpec
 from bipedctl.gait.flow import FeedforwardLaw, bezier, phase_map
 from bipedctl.gait.orbit import LeftStep, Orbit
 from bipedctl.model.kinematics import AXIS_INDEX
+from bipedctl.model.legs import FRONTAL, SAGITTAL, leg, leg_angle_gradient
 from bipedctl.model.mirror import mirror_matrix
 from bipedctl.model.robot import OTHER, RobotModel
 
 
 def default_phasing(model: RobotModel) -> np.ndarray:
-    """θ = −(torso pitch + hip pitch) + knee · l_s/(l_t + l_s): the sagittal angle of the
-    right (stance) leg's hip-to-foot line, linearized in the joint angles; increases
-    as the hip passes over the stance foot."""
-    spec = model.spec
-    links = {lk.name: lk for lk in spec.links}
-    shank = links[spec.feet["right"].link]
-    l_thigh = float(np.linalg.norm(shank.origin))
-    l_shank = float(np.linalg.norm(spec.feet["right"].point))
-    c = np.zeros(model.n)
-    names = model.coordinates
-    c[names.index("torso_pitch")] = -1.0
-    c[names.index("right_hip_pitch")] = -1.0
-    c[names.index("right_knee")] = l_shank / (l_thigh + l_shank)
-    return c
+    """θ = c·q: the sagittal angle of the right (stance) leg's foot-to-hip line, linearized
+    at the zero posture (:func:`bipedctl.model.legs.leg_angle_gradient`); it increases as the
+    hip passes over the stance foot. For a torso pitch, hip pitch and knee:
+    θ = −(torso pitch + hip pitch) + knee · l_s/(l_t + l_s)."""
+    grad = leg_angle_gradient(model.spec, "right")
+    return np.array([grad.get(name, 0.0) for name in model.coordinates])
 
 
 def phasing_vector(model: RobotModel, spec: GaitSpec) -> np.ndarray:
@@ -91,27 +84,35 @@ class GaitSolution:
     heading_torque: float = 0.0  # free gait: torque offset that closes the refined orbit's heading [N m]
 
 
+# canonical axes of the initial guess's angles: hip flexion, knee flexion, hip roll
+_GUESS_AXES = {"hip_pitch": SAGITTAL, "knee": -SAGITTAL, "hip_roll": FRONTAL}
+
+
 def _initial_guess(model: RobotModel, spec: GaitSpec, N: int, T: float):
-    names, n = model.coordinates, model.n
-    leg = 0.9275
-    a = float(np.arcsin(min(0.9, spec.length / 2 / leg)))
+    """A stance leg swept from a/2 ahead to behind, the swing leg the opposite way with its
+    knee flexing mid-step, and in 3D the pelvis centred over the stance foot with the feet
+    ``step_width`` apart (a = the leg angle of the step length)."""
+    n, coords = model.n, model.coordinates
+    right, left = leg(model.spec, "right"), leg(model.spec, "left")
+    length = right.length
+    a = float(np.arcsin(min(0.9, spec.length / 2 / length)))
     s = np.linspace(0, 1, N + 1)
     q = np.zeros((n, N + 1))
 
-    def put(name, vals):
-        if name in names:
-            q[names.index(name)] = vals
+    def put(lg, role: str, vals):
+        joint = getattr(lg, role)
+        if joint is not None:  # the angle about the canonical axis, as the joint's own sign
+            q[coords.index(joint.name)] = float(joint.axis @ _GUESS_AXES[role]) * vals
 
-    put("right_hip_pitch", a * (1 - 2 * s))
-    put("right_knee", 0.1 + 0 * s)
-    put("left_hip_pitch", -a * (1 - 2 * s))
-    put("left_knee", 0.15 + 0.7 * np.sin(np.pi * s) ** 2)
-    if "right_hip_roll" in names:  # 3D: pelvis centred over the stance foot, feet `width` apart
-        hip = abs(next(lk.origin[0] for lk in model.spec.links if lk.name == model.spec.feet["right"].link
-                       or any(j.name == "right_hip_roll" for j in lk.joints)))
+    put(right, "hip_pitch", a * (1 - 2 * s))
+    put(right, "knee", 0.1 + 0 * s)
+    put(left, "hip_pitch", -a * (1 - 2 * s))
+    put(left, "knee", 0.15 + 0.7 * np.sin(np.pi * s) ** 2)
+    if right.hip_roll is not None:  # 3D: pelvis centred over the stance foot, feet `width` apart
+        hip = abs(float(right.hip[0]))
         width = spec.step_width if spec.step_width is not None else 2 * hip
-        put("right_hip_roll", np.arctan(hip / leg) + 0 * s)
-        put("left_hip_roll", np.arctan((width - hip) / leg) + 0 * s)
+        put(right, "hip_roll", np.arctan(hip / length) + 0 * s)
+        put(left, "hip_roll", np.arctan((width - hip) / length) + 0 * s)
     qd = np.gradient(q, T / N, axis=1)
     return np.vstack([q, qd])
 
@@ -325,10 +326,10 @@ def _landing(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str,
 def _heading_closure(model: RobotModel) -> tuple[int, int] | None:
     """(heading coordinate, actuator) for :func:`refine_orbit`'s heading unknown: the first
     base rotation if it is about the vertical, and the left step's swing hip (pitch)."""
-    rot = model.spec.base.rotation
-    if rot and np.allclose(rot[0].axis, (0, 0, 1)) and "right_hip_pitch" in model.actuators:
-        return model.coordinates.index(rot[0].name), model.actuators.index("right_hip_pitch")
-    return None
+    heading, hip = model.heading_coordinate(), leg(model.spec, "right").hip_pitch
+    if heading is None or hip is None or hip.name not in model.actuators:
+        return None
+    return heading, model.actuators.index(hip.name)
 
 
 def _steps_of(tr: _Transcription, steps: list[_StepVars], w: np.ndarray, n: int, N: int) -> list[StepSolution]:
