@@ -77,3 +77,24 @@ def planar_design(planar_plant, study):
         return done[key]
 
     return design
+
+
+def _strict_json(path) -> bool:
+    import json
+
+    def refuse(name):
+        raise ValueError(name)
+
+    try:
+        json.loads(path.read_text(), parse_constant=refuse)
+    except ValueError:
+        return False
+    return True
+
+
+@pytest.fixture(scope="session", autouse=True)
+def reports_are_strict_json(tmp_path_factory):
+    """After the session: every JSON file the suite's runs wrote parses without NaN/Infinity."""
+    yield
+    bad = [p for p in tmp_path_factory.getbasetemp().rglob("*.json") if not _strict_json(p)]
+    assert not bad, f"reports with NaN or Infinity: {bad[:5]}"

@@ -159,3 +159,23 @@ def test_gait_phasing_must_name_known_coordinates(tmp_path):
     res = runner.invoke(app, ["gait", str(gait), "--out", str(tmp_path / "g")])
     assert res.exit_code == 2 and "phasing.neck" in res.output and "Traceback" not in res.output
     assert not (tmp_path / "g").exists()
+
+
+def test_ragged_controller_matrix_is_a_config_error(tmp_path):
+    """An H block whose first row is short ends in exit 2 naming the key, not a traceback."""
+    ctrl = yaml.safe_load(config_path("controllers", "biped2d").read_text())
+    ctrl["subsystems"]["human"]["phases"] = {"R": {"H": [[1.0], [0.0, 1.0, 0.0]]}}
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(ctrl))
+    res = runner.invoke(app, ["analyze", "--controller", str(tmp_path / "c.yaml"),
+                              str(config_path("studies", "biped2d-exp")), "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2 and "Traceback" not in res.output, res.output
+    assert "subsystems.human.phases.R.H" in res.output and "equal rows" in res.output
+    assert not (tmp_path / "o").exists()
+
+
+def test_reports_are_strict_json(tmp_path):
+    from bipedctl.cli.common import write_json
+
+    write_json(tmp_path / "r.json", {"rho": np.inf, "h2": [1.0, np.nan], "ok": np.float64(0.5)})
+    text = (tmp_path / "r.json").read_text()
+    assert json.loads(text) == {"rho": None, "h2": [1.0, None], "ok": 0.5}

@@ -68,7 +68,25 @@ BAD = {
     "unactuated actuator": (lambda s: s["links"][2]["joints"][0].update(actuated=False),
                             "subsystems.human.actuators[2]"),
     "zero axis": (_set(["links", 2, "joints", 0, "axis"], [0, 0, 0]), "links[2].joints[0].axis"),
+    "millimetres": (_set(["links", 2, "origin"], [0, 0, -428.75]), "links[2].origin"),
+    "a 1 g thigh": (_set(["links", 1, "mass"], 0.001), "links[1].mass"),
+    "inertia in g cm²": (_set(["links", 0, "inertia"], [[3178e4, 0, 0], [0, 3178e4, 0], [0, 0, 466e4]]),
+                         "links[0].inertia"),
 }
+
+
+def test_every_problem_is_listed(tmp_path):
+    """A typo hides no other problem: every validation error of the file is printed."""
+    def typos(spec):
+        spec["links"][1]["mas"] = spec["links"][1].pop("mass")
+        spec["links"][2]["mass"] = -1.0
+        spec["links"][3]["colour"] = "red"
+    path = tmp_path / "robot.yaml"
+    path.write_text(yaml.safe_dump(mutate(typos)))
+    res = run("robot", "show", str(path))
+    assert res.exit_code == 2 and "Traceback" not in res.output
+    for key in ("links[1].mas", "links[1].mass", "links[2].mass", "links[3].colour"):
+        assert key in res.output
 
 
 @pytest.mark.parametrize("case", sorted(BAD))

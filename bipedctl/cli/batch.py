@@ -52,7 +52,8 @@ def batch(studies: Annotated[list[Path], typer.Argument(help="Study YAML files."
                          "folder": str(folder)})
     write_json(out / "summary.json", {"designs": rows})
     for r in rows:
+        h2 = "—" if r["h2_norm"] is None else f"{r['h2_norm']:.4g}"  # null: not finite (unstable)
         console.print(f"{r['study']:<32} {r['kind']:<4} {r['status']:<14} ρ {r['initial_spectral_radius']:.4g} → "
-                      f"{r['spectral_radius']:.4g}  H2 {r['h2_norm']:.4g}  {r['seconds']:.0f} s", highlight=False)
+                      f"{r['spectral_radius']:.4g}  H2 {h2}  {r['seconds']:.0f} s", highlight=False)
     if any(r["status"] != "converged" for r in rows):
         raise typer.Exit(1)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import json
+import math
 import os
 import sys
 import tempfile
@@ -21,14 +22,16 @@ err_console = Console(stderr=True)
 
 
 def handles_bad_input(func):
-    """Run a command; a ConfigError prints ``error: file: key: message`` and exits 2."""
+    """Run a command; a ConfigError prints ``error: file: key: message`` (a line per problem)
+    and exits 2."""
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
         try:
             return func(*args, **kwargs)
         except ConfigError as exc:
-            err_console.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False, soft_wrap=True)
+            for line in str(exc).splitlines():  # every problem of the file, one line each
+                err_console.print(f"[bold red]error:[/] {escape(line)}", highlight=False, soft_wrap=True)
             raise typer.Exit(2) from None
 
     return wrapper
@@ -45,7 +48,19 @@ def write_atomic(path: Path, text: str | bytes) -> None:
 
 
 def write_json(path: Path, data: Any) -> None:
-    write_atomic(path, json.dumps(data, indent=2, default=_jsonable) + "\n")
+    """Strict JSON (RFC 8259 has no NaN or Infinity): a non-finite number becomes null."""
+    text = json.dumps(_finite(json.loads(json.dumps(data, default=_jsonable))), indent=2, allow_nan=False)
+    write_atomic(path, text + "\n")
+
+
+def _finite(obj):
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_finite(v) for v in obj]
+    return obj
 
 
 def _jsonable(obj):

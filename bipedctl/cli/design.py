@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import time
 from pathlib import Path
 from typing import Annotated
@@ -144,7 +145,9 @@ def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, override
         data = json.loads(ckpt.read_text())
         if data.get("kind") == kind:
             xi0 = np.array(data["xi"])
-            history = [IterationRecord(**r) for r in data["iterations"]]
+            # strict JSON wrote a non-finite number (an unstable iterate's H2 norm) as null
+            history = [IterationRecord(**{k: math.inf if v is None and k != "certificate" else v
+                                          for k, v in r.items()}) for r in data["iterations"]]
             console.log(f"resuming after iteration {len(history)}")
     show = _row_printer(f"{kind} design: {st.spec.name}, {len(plant.free)} free parameters")
 

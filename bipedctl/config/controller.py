@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, PositiveFloat
+from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, field_validator
 
 Matrix = list[list[float]]
 Kind = Literal["H", "H_hat", "K1", "K2"]
@@ -24,6 +24,13 @@ class PhaseBlocks(Strict):
     H_hat: Matrix | None = None
     K1: Matrix | None = None
     K2: Matrix | None = None
+
+    @field_validator("H", "H_hat", "K1", "K2")
+    @classmethod
+    def _rectangular(cls, v: Matrix | None) -> Matrix | None:
+        if v is not None and len({len(row) for row in v}) > 1:
+            raise ValueError(f"rows of different lengths {[len(row) for row in v]}: a matrix needs equal rows")
+        return v
 
 
 class SubsystemController(Strict):

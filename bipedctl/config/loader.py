@@ -34,17 +34,13 @@ def validate(model: type[T], data: object, file: str) -> T:
     try:
         obj = model.model_validate(data)
     except ValidationError as exc:
-        err = exc.errors()[0]
-        msg = err["msg"]
-        if err["type"] == "extra_forbidden":
-            msg = "unknown key"
-        extra = f" (and {len(exc.errors()) - 1} more problems)" if len(exc.errors()) > 1 else ""
-        raise ConfigError(file, _key_path(tuple(err["loc"])), msg + extra) from None
+        found = [(_key_path(tuple(e["loc"])), "unknown key" if e["type"] == "extra_forbidden" else e["msg"])
+                 for e in exc.errors()]
+        raise ConfigError(file, *found[0], more=found[1:]) from None
     # Cross-field rules (tree structure, subsystem ownership) report their own key path.
     problems = obj.semantic_errors() if hasattr(obj, "semantic_errors") else []
     if problems:
-        key, msg = problems[0]
-        raise ConfigError(file, key, msg)
+        raise ConfigError(file, *problems[0], more=problems[1:])
     return obj
 
 

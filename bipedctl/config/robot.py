@@ -219,10 +219,32 @@ class RobotSpec(Strict):
         for i, g in enumerate(self.global_variables):
             if g.link not in by_name:
                 errs.append((f"global_variables[{i}].link", f"unknown link {g.link!r}"))
+        errs += self.plausibility_errors()
         actuated = {j.name for lk in self.links for j in lk.joints if j.actuated}
         sub_errs, owner, _ = partition_errors(self.subsystems, coords, actuated, gv_names)
         errs += sub_errs
         missing = [c for c in coords if c not in owner]
         if self.subsystems and missing:
             errs.append(("subsystems", f"coordinates owned by no subsystem: {missing}"))
+        return errs
+
+    def plausibility_errors(self) -> list[tuple[str, str]]:
+        """Units the numbers cannot be in (SI expected): a length beyond 5 m (millimetres?),
+        a link below 0.1% of the robot's mass (grams?), a radius of gyration beyond 5 m."""
+        errs: list[tuple[str, str]] = []
+        total = sum(lk.mass for lk in self.links)
+        for i, lk in enumerate(self.links):
+            for key, vec in (("origin", lk.origin), ("com", lk.com)):
+                if float(np.linalg.norm(vec)) > 5.0:
+                    errs.append((f"links[{i}].{key}", f"{float(np.linalg.norm(vec)):g} m from its frame: "
+                                 "lengths are in metres"))
+            if lk.mass < 1e-3 * total:
+                errs.append((f"links[{i}].mass", f"{lk.mass:g} kg is {100 * lk.mass / total:.2g}% of the "
+                             f"robot's {total:g} kg: masses are in kilograms"))
+            gyration = float(np.sqrt(np.linalg.eigvalsh(np.array(lk.inertia, dtype=float))[-1] / lk.mass))
+            if gyration > 5.0:
+                errs.append((f"links[{i}].inertia", f"radius of gyration {gyration:g} m: inertias are in kg m²"))
+        for side, foot in self.feet.items():
+            if float(np.linalg.norm(foot.point)) > 5.0:
+                errs.append((f"feet.{side}.point", "more than 5 m from its link's frame: lengths are in metres"))
         return errs

@@ -1,0 +1,17 @@
+# The cells of the default grid that run in minutes (rigid and MuJoCo; no compliant ground,
+# whose stiff LuGre integration takes up to 400 s per 3D walk on 2 cores): a quick check
+# with 10 trials per cell. See configs/robustness/default.yaml for the full grid.
+trials: 10
+steps: 100
+perturb: 0.01
+seed: 0
+cells:
+  - {name: rigid-d1e-3, model: rigid, disturbance: 1.0e-3}
+  - {name: rigid-d1e-2, model: rigid, disturbance: 1.0e-2}
+  - {name: mujoco-1ms, model: mujoco, contact: {time_constant: 0.001, foot_radius: 0.01, friction: 1.0}}
+  - {name: mujoco-4ms, model: mujoco, contact: {time_constant: 0.004, foot_radius: 0.01, friction: 1.0}}
+  - {name: mujoco-20ms, model: mujoco, contact: {time_constant: 0.02, foot_radius: 0.01, friction: 1.0}}
+  - {name: mujoco-4ms-r2cm, model: mujoco, contact: {time_constant: 0.004, foot_radius: 0.02, friction: 1.0}}
+  - {name: mujoco-4ms-mu0.5, model: mujoco, contact: {time_constant: 0.004, foot_radius: 0.01, friction: 0.5}}
+  - {name: mass-10pct, model: rigid, mass_error: 0.1}
+  - {name: saturation, model: rigid, torque_limit: gait, disturbance: 1.0e-3}
