@@ -81,8 +81,11 @@ def test_design_exp_then_h2_through_the_cli(cache, tmp_path):
     assert res.exit_code == 0, res.output
     rho = json.loads((an / "report.json").read_text())["initial"]["spectral_radius"]
     assert rho == pytest.approx(rep["final"]["spectral_radius"], rel=1e-9)
-    gain = json.loads((an / "report.json").read_text())["peak_gain"]
+    an_rep = json.loads((an / "report.json").read_text())
+    gain = an_rep["peak_gain"]
     assert gain["value"] >= rho ** gain["stride"] and gain["stride"] >= 1
+    every = an_rep["all_eigenvalues"]  # all of A's eigenvalues, the first of modulus ρ
+    assert len(every) == an_rep["dimension"] and np.hypot(*every[0]) == pytest.approx(rho, rel=1e-9)
     ctrl = yaml.safe_load((exp_dir / "controller.yaml").read_text())
     assert set(ctrl["subsystems"]) == {"human", "prosthesis"}
 

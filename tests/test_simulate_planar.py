@@ -99,6 +99,12 @@ def test_monte_carlo_runs_every_controller_on_the_same_seeds(cache, tmp_path):
         (a["mean_com_velocity_deviation"] + b["mean_com_velocity_deviation"]) / 2)
     assert mc["controller"]["max_com_velocity_deviation"] == max(a["max_com_velocity_deviation"],
                                                                  b["max_com_velocity_deviation"])
+    # --max-fall-rate decides the exit status of a Monte Carlo run: kicks of 3 rad/s fell every walk
+    args = ["simulate", str(STUDY), "--controller", ctrl, "--steps", "4", "--perturb", "3", "--trials", "2"]
+    res = runner.invoke(app, args + ["--out", str(tmp_path / "f0")])
+    assert res.exit_code == 1, res.output
+    assert json.loads((tmp_path / "f0" / "summary.json").read_text())["monte_carlo"]["controller"]["fall_rate"] == 1
+    assert runner.invoke(app, args + ["--max-fall-rate", "1", "--out", str(tmp_path / "f1")]).exit_code == 0
 
 
 def test_h2_design_rejects_disturbances_better_than_exp(study, orbit, designed):

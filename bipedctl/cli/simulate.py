@@ -129,6 +129,8 @@ def simulate(study: StudyArg = None,
              disturbance: Annotated[float, typer.Option(help="Std of d[k] on post-impact velocities.")] = 0.0,
              seed: int = 0,
              trials: Annotated[int, typer.Option(min=1, help="Monte Carlo seeds (parallel).")] = 1,
+             max_fall_rate: Annotated[float, typer.Option(
+                 min=0, max=1, help="With --trials: exit 1 when a controller falls more often.")] = 0.0,
              out: Annotated[Path, typer.Option("--out")] = Path("out/simulate")) -> None:
     """Walk N steps from off the orbit; fall detection, per-stride distance and decay rate."""
     check_model(model, contact)
@@ -171,7 +173,10 @@ def simulate(study: StudyArg = None,
     stick_figure_gif(out / "walk.gif", st.model, r)
     report["provenance"] = provenance(st.hashes())
     write_json(out / "summary.json", report)
-    if r.fell:
+    if trials > 1:  # the fall rate decides (the first walk is trial 0 of the K)
+        if any(m["fall_rate"] > max_fall_rate for m in report["monte_carlo"].values()):
+            raise typer.Exit(1)
+    elif r.fell:
         raise typer.Exit(1)
 
 
