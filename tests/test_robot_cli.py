@@ -115,3 +115,20 @@ def test_malformed_yaml(tmp_path, text):
 def test_missing_file(tmp_path):
     res = run("robot", "show", str(tmp_path / "nope.yaml"))
     assert res.exit_code == 2 and "file not found" in res.output
+
+
+@pytest.mark.parametrize("kind, key", [("robot", "links"), ("gait", "landing_acceleration"),
+                                       ("controller", "subsystems"), ("study", "controller"),
+                                       ("contact", "stiffness"), ("mujoco-contact", "time_constant"),
+                                       ("robustness", "cells")])
+def test_schema_prints_every_key(kind, key):
+    import json
+
+    res = run("schema", kind)
+    assert res.exit_code == 0, res.output
+    assert key in json.loads(res.output)["properties"]
+
+
+def test_schema_of_an_unknown_kind_exits_2():
+    res = run("schema", "robots")
+    assert res.exit_code == 2 and "unknown spec kind" in res.output

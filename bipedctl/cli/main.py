@@ -10,6 +10,7 @@ from bipedctl.cli.analyze import analyze
 from bipedctl.cli.batch import batch
 from bipedctl.cli.gait import gait
 from bipedctl.cli.robustness import robustness
+from bipedctl.cli.schema import schema
 from bipedctl.cli.simulate import simulate
 
 app = typer.Typer(
@@ -25,6 +26,7 @@ app.command()(analyze)
 app.command()(simulate)
 app.command()(batch)
 app.command()(robustness)
+app.command()(schema)
 
 
 @app.command()
