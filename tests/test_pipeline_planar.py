@@ -182,3 +182,23 @@ def test_reports_are_strict_json(tmp_path):
     write_json(tmp_path / "r.json", {"rho": np.inf, "h2": [1.0, np.nan], "ok": np.float64(0.5)})
     text = (tmp_path / "r.json").read_text()
     assert json.loads(text) == {"rho": None, "h2": [1.0, None], "ok": 0.5}
+
+
+@pytest.mark.parametrize("extra, key, words", [
+    ({"speed": 5.0}, "speed", "Froude"),
+    ({"speed": 0.05}, "step_length", "outside"),
+    ({"step_length": 2.0, "speed": 1.2}, "step_length", "beyond"),
+    ({"clearance": 0.6}, "clearance", "half"),
+])
+def test_gaits_the_robot_cannot_walk_exit_2_before_any_solve(tmp_path, extra, key, words):
+    """Checked in the robot's own units (leg length, √(L/g)) in well under a second."""
+    import time
+
+    gait = yaml.safe_load(config_path("gaits", "biped2d-0.6").read_text()) | extra
+    gait["robot"] = str(config_path("robots", "biped2d"))
+    (tmp_path / "g.yaml").write_text(yaml.safe_dump(gait))
+    t0 = time.perf_counter()
+    res = runner.invoke(app, ["gait", str(tmp_path / "g.yaml"), "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2 and "Traceback" not in res.output, res.output
+    assert f"g.yaml: {key}:" in res.output and words in res.output
+    assert not (tmp_path / "o").exists() and time.perf_counter() - t0 < 5

@@ -29,6 +29,7 @@ from bipedctl.config.errors import ConfigError
 from bipedctl.config.gait import GaitSpec
 from bipedctl.gait.flow import FeedforwardLaw, bezier, phase_map
 from bipedctl.gait.orbit import LeftStep, Orbit
+from bipedctl.gait.scales import FOOT_ABOVE, THETA_RATE, GaitScale
 from bipedctl.model.kinematics import AXIS_INDEX
 from bipedctl.model.legs import FRONTAL, SAGITTAL, leg, leg_angle_gradient
 from bipedctl.model.mirror import mirror_matrix
@@ -243,7 +244,8 @@ def _step(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str, c:
     s = stance
     X = tr.var(f"X_{s}", (2 * n, N + 1), Xg, Xlo, Xhi)
     A = tr.var(f"A_{s}", (4 * n, N), Ag)
-    T = tr.var(f"T_{s}", (1, 1), T0, 0.2, 2.0)
+    scale = GaitScale.of(model)
+    T = tr.var(f"T_{s}", (1, 1), T0, *scale.step_time_bounds)
     alpha = tr.var(f"alpha_{s}", (m, d + 1), al_g, -spec.torque_limit, spec.torque_limit)
     Pp = tr.var(f"Pp_{s}", (m, N), np.maximum(pw, 0), 0.0)
     Pm = tr.var(f"Pm_{s}", (m, N), np.maximum(-pw, 0), 0.0)
@@ -262,7 +264,7 @@ def _step(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str, c:
     tr.add(chain[:, 0] - cs.vertcat(T, cs.vec(alpha), thv), 0, 0)
     tr.add(chain[:, 1:] - chain[:, :-1], 0, 0)
     tr.add(R, 0, 0)  # dynamics at every RK4 stage
-    tr.add(Psw[2, 1:], 0.002, np.inf)  # swing foot above the ground ...
+    tr.add(Psw[2, 1:], FOOT_ABOVE * scale.leg_length, np.inf)  # swing foot above the ground ...
     if spec.clearance_profile == "parabola":  # ... under a parabola of height `clearance`
         frac = np.arange(1, N) / N
         tr.add(Psw[2, 1:] - cs.DM(4 * spec.clearance * frac * (1 - frac)).T, 0, np.inf)
@@ -270,12 +272,12 @@ def _step(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str, c:
         tr.add(Psw[2, N // 2], spec.clearance, np.inf)
     tr.add(Fn[2, :], spec.min_normal_force * weight, np.inf)
     tr.add(spec.friction**2 * Fn[2, :] ** 2 - Fn[0, :] ** 2 - Fn[1, :] ** 2, 0, np.inf)
-    tr.add(cs.DM(c).T @ X[n:, :], 0.05, np.inf)  # θ strictly increasing
+    tr.add(cs.DM(c).T @ X[n:, :], THETA_RATE / scale.time, np.inf)  # θ strictly increasing
     if spec.landing_acceleration is not None:  # q̈ at the last RK4 stage, t = T
         tr.add(A[3 * n:, N - 1], -spec.landing_acceleration, spec.landing_acceleration)
     qd_act = X[n:, :N][model.index(model.actuators), :]
     tr.add(U * qd_act - (Pp - Pm), 0, 0)
-    mgl = weight * 0.9275
+    mgl = weight * scale.leg_length
     return _StepVars(stance, c, X, T, alpha, cs.sumsqr(U) / (mgl**2 * N),
                      cs.sum2(Tk / N * cs.sum1(Pp + Pm)),
                      cs.sumsqr(alpha[:, 1:] - alpha[:, :-1]) * d**2 / (mgl**2 * (d + 1)))

@@ -12,6 +12,7 @@ from bipedctl.config.loader import spec_hash
 from bipedctl.gait import cache_dir, load_gait, orbit_key
 from bipedctl.gait.optimize import phasing_vector, solve_gait, to_orbit
 from bipedctl.gait.orbit import Orbit
+from bipedctl.gait.scales import infeasible
 from bipedctl.model.robot import RobotModel
 
 
@@ -43,6 +44,9 @@ def design_orbit(model: RobotModel, robot_path: Path, gait_path: Path,
         phasing_vector(model, spec)
     except ConfigError as exc:
         raise ConfigError(str(gait_path), exc.key_path, exc.message) from None
+    problems = infeasible(model, spec)  # in the robot's own units, before any solve
+    if problems:
+        raise ConfigError(str(gait_path), *problems[0], more=problems[1:])
     sol = solve_gait(model, spec, log=log, print_level=print_level)
     orbit = to_orbit(model, sol, {"key": orbit_key(robot_path, gait_path),
                                   "robot": spec_hash(robot_path), "gait": spec_hash(gait_path)})
