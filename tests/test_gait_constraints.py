@@ -79,3 +79,13 @@ def test_landing_options_hold_on_the_solved_planar_gait(model2d):
     assert np.all(z[1:-1] >= 4 * spec.clearance * s[1:-1] * (1 - s[1:-1]) - 2e-3)  # the refined grid, between nodes
     assert np.abs(acc).max() <= spec.landing_acceleration * 1.05
     assert np.abs(a_free).max() > spec.landing_acceleration or np.any(z_free < 4 * spec.clearance * s * (1 - s) - 2e-3)
+
+
+def test_time_limit_stops_the_gait_optimizer(model2d):
+    """time_limit reaches Ipopt as its wall-clock limit: a 0.05 s budget stops the solve."""
+    import bipedctl.gait.optimize as opt
+
+    spec = load_gait(config_path("gaits", "biped2d-0.6")).model_copy(
+        update={"intervals": 10, "expand": False, "time_limit": 0.05})
+    sol = opt.solve_gait(model2d, spec)
+    assert sol.solver_status == "Maximum_WallTime_Exceeded"

@@ -42,6 +42,7 @@ class GaitSpec(BaseModel):
     # turns millisecond timing errors into rad/s velocity errors through the impact.
     landing_acceleration: float | None = Field(None, gt=0)
     max_iter: PositiveInt = 3000
+    time_limit: PositiveFloat | None = None  # wall-clock seconds per Ipopt solve (None: no limit)
     expand: bool = False  # expand the whole NLP to SX (faster iterations, slow and big to build)
     fixed_point_tol: PositiveFloat = 1e-7
     timing_tol: PositiveFloat = 1e-4  # relative error of the refined orbit's step length and duration

@@ -444,6 +444,7 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
             "ipopt.max_iter": spec.max_iter, "ipopt.tol": 1e-7, "ipopt.constr_viol_tol": 1e-10,
             "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_iter": 5,
             "ipopt.acceptable_constr_viol_tol": 1e-10,
+            **({"ipopt.max_wall_time": float(spec.time_limit)} if spec.time_limit else {}),
             "expand": spec.expand}
     if warm:  # start at the given point: no push into the interior, a small barrier
         opts |= {"ipopt.bound_push": 1e-8, "ipopt.bound_frac": 1e-8, "ipopt.mu_init": 1e-4}
