@@ -1,20 +1,27 @@
-"""``bipedctl robot show|check|export-urdf|export-mjcf``."""
+"""``bipedctl robot show|check|import|export-urdf|export-mjcf``."""
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 from typing import Annotated
 
 import typer
+import yaml
 from rich.table import Table
 
 from bipedctl.cli.common import console, handles_bad_input, write_atomic
+from bipedctl.cli.starter import starter_files
 from bipedctl.config.contact import MujocoContactSpec
-from bipedctl.config.loader import load_spec
+from bipedctl.config.errors import ConfigError
+from bipedctl.config.loader import load_spec, validate
+from bipedctl.config.robot import ImportMap, RobotSpec
 from bipedctl.model import build_model, load_robot
 from bipedctl.model.checks import run_checks
+from bipedctl.model.legs import default_subsystems
 from bipedctl.model.mjcf import to_mjcf
 from bipedctl.model.urdf import to_urdf
+from bipedctl.model.urdf_import import ImportProblem, import_urdf
 
 app = typer.Typer(help="Inspect, check and export robot specs.", no_args_is_help=True)
 
@@ -88,3 +95,38 @@ def export_mjcf(robot: RobotArg = None,
     c = load_spec(MujocoContactSpec, contact) if contact else MujocoContactSpec()
     write_atomic(out, to_mjcf(spec, c))
     console.print(f"wrote {out}")
+
+
+@app.command("import")
+@handles_bad_input
+def import_(urdf: Annotated[Path, typer.Argument(help="URDF file.")],
+            out: Annotated[Path, typer.Option("--out", help="Folder for robot.yaml and its starter files.")],
+            map_file: Annotated[Path | None, typer.Option("--map", help="Map YAML: forward axis, feet, "
+                                                          "subsystems, mirror pairs.")] = None) -> None:
+    """A robot spec from a URDF, with a starter gait, controller and study beside it: then
+    `bipedctl design exp DIR/study.yaml` runs with no edits."""
+    mp = load_spec(ImportMap, map_file) if map_file else ImportMap()
+    if not urdf.is_file():
+        raise ConfigError(str(urdf), "", "file not found")
+    try:
+        imp = import_urdf(urdf.read_text(), mp.forward, mp.model_dump()["feet"], mp.name, mp.symmetrize)
+    except ImportProblem as exc:
+        raise ConfigError(str(urdf), "", str(exc)) from None
+    data = imp.spec | {"mirror": mp.mirror, "source": f"bipedctl robot import {urdf.name}"}
+    data["subsystems"] = mp.model_dump()["subsystems"] or {}
+    spec = validate(RobotSpec, data, str(urdf))
+    if not mp.subsystems:
+        spec = validate(RobotSpec, data | {"subsystems": default_subsystems(spec)}, str(urdf))
+        imp.notes.append("subsystems: " + "; ".join(f"{k}: {', '.join(v.coordinates)}"
+                                                     for k, v in spec.subsystems.items()))
+    starters = starter_files(spec)
+    header = "".join(f"# {line}\n" for line in [f"imported from {urdf} by `bipedctl robot import`", *imp.notes])
+    out.mkdir(parents=True, exist_ok=True)
+    dump = functools.partial(yaml.safe_dump, sort_keys=False, default_flow_style=None)
+    write_atomic(out / "robot.yaml", header + dump(spec.model_dump(mode="json")))
+    for kind, content in starters.items():
+        write_atomic(out / f"{kind}.yaml", f"# starter {kind} for {spec.name}, scaled from the shipped 3D "
+                     f"biped's (`bipedctl robot import`)\n" + dump(content))
+    for line in imp.notes:
+        console.print(f"  {line}", highlight=False)
+    console.print(f"wrote {out}/robot.yaml, gait.yaml, controller.yaml, study.yaml")

@@ -24,6 +24,7 @@ class Joint(Strict):
     axis: Vec3
     actuated: bool = True
     limits: tuple[float, float] | None = None
+    effort: PositiveFloat | None = None  # the motor's torque limit [N m] (None: the gait's torque_limit)
 
     @field_validator("axis")
     @classmethod
@@ -248,3 +249,14 @@ class RobotSpec(Strict):
             if float(np.linalg.norm(foot.point)) > 5.0:
                 errs.append((f"feet.{side}.point", "more than 5 m from its link's frame: lengths are in metres"))
         return errs
+
+
+class ImportMap(Strict):
+    """`bipedctl robot import --map`: what a URDF does not say."""
+
+    name: str | None = None
+    forward: Literal["+x", "+y"] = "+x"  # the URDF axis the robot walks along (REP 103: +x)
+    feet: dict[Literal["right", "left"], Foot] | None = None  # links and points in the URDF's frames
+    subsystems: dict[Name, Subsystem] | None = None  # default: one per leg, the torso with the right
+    mirror: dict[Name, Name] = {}
+    symmetrize: float = Field(0.01, ge=0)  # average mirror links that differ by less (relative); 0: never

@@ -246,7 +246,8 @@ def _step(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str, c:
     A = tr.var(f"A_{s}", (4 * n, N), Ag)
     scale = GaitScale.of(model)
     T = tr.var(f"T_{s}", (1, 1), T0, *scale.step_time_bounds)
-    alpha = tr.var(f"alpha_{s}", (m, d + 1), al_g, -spec.torque_limit, spec.torque_limit)
+    limit = np.tile(_torque_limits(model, spec)[:, None], (1, d + 1))
+    alpha = tr.var(f"alpha_{s}", (m, d + 1), al_g, -limit, limit)
     Pp = tr.var(f"Pp_{s}", (m, N), np.maximum(pw, 0), 0.0)
     Pm = tr.var(f"Pm_{s}", (m, N), np.maximum(-pw, 0), 0.0)
     thv = tr.var(f"theta_range_{s}", (2, 1), th_g)  # θ⁺, θ⁻: two dense columns, not 2·2n
@@ -281,6 +282,13 @@ def _step(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str, c:
     return _StepVars(stance, c, X, T, alpha, cs.sumsqr(U) / (mgl**2 * N),
                      cs.sum2(Tk / N * cs.sum1(Pp + Pm)),
                      cs.sumsqr(alpha[:, 1:] - alpha[:, :-1]) * d**2 / (mgl**2 * (d + 1)))
+
+
+def _torque_limits(model: RobotModel, spec: GaitSpec) -> np.ndarray:
+    """Per actuator: the joint's own effort limit where the robot spec has one, and never above
+    the gait's torque_limit (u*(θ) is a Bézier polynomial: bounded coefficients bound it)."""
+    effort = {j.name: j.effort for j in model.spec.joints if j.effort is not None}
+    return np.array([min(spec.torque_limit, effort.get(a, np.inf)) for a in model.actuators])
 
 
 def _impact(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str, x_minus, guess):

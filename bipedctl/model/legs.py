@@ -118,3 +118,14 @@ def mirror_partners(spec: RobotSpec) -> dict[str, str]:
     for a, b in spec.mirror.items():
         partner[a], partner[b] = b, a
     return partner
+
+
+def default_subsystems(spec: RobotSpec) -> dict[str, dict[str, list[str]]]:
+    """One subsystem per leg; the base rotations and every joint on neither leg go with the
+    right leg (the paper's human / prosthesis split with the right leg as the human's)."""
+    right, left = ({j.name for j in leg(spec, s).joints} for s in ("right", "left"))
+    actuated = set(spec.actuators)
+    first = [c for c in spec.coordinates if c not in left]
+    second = [c for c in spec.coordinates if c in left]
+    return {f"{side}_leg": {"coordinates": coords, "actuators": [c for c in coords if c in actuated]}
+            for side, coords in (("right", first), ("left", second))}

@@ -1,4 +1,5 @@
-"""URDF export: the same tree and inertial data; compound joints get massless links.
+"""URDF export: the same tree and inertial data; compound joints get massless links, and
+the feet are massless leaf links at their contact points (fixed joints).
 
 URDF has no floating joint of its own: load the file with a free-flyer root
 (e.g. ``pinocchio.buildModelFromUrdf(path, pinocchio.JointModelFreeFlyer())``).
@@ -43,5 +44,9 @@ def to_urdf(spec: RobotSpec) -> str:
                 out.append(f'  <link name="{child}"/>\n')
             parent = child
         out.append(f'  <link name="{lk.name}">\n{_inertial(lk.mass, lk.com, lk.inertia)}  </link>\n')
+    for side, foot in spec.feet.items():  # the contact points as frames (leaf links) an import finds
+        name = f"{foot.link}__{side}_foot"
+        out.append(f'  <joint name="{name}" type="fixed"><parent link="{foot.link}"/><child link="{name}"/>'
+                   f'<origin xyz="{_vec(foot.point)}" rpy="0 0 0"/></joint>\n  <link name="{name}"/>\n')
     out.append("</robot>\n")
     return "".join(out)
