@@ -57,6 +57,8 @@ def analyze(study: StudyArg = None,
         "study": st.spec.name, "initial": ev.__dict__, "fixed_point_residual": residual,
         "peak_gain": {"value": gain, "stride": k_gain, "chart": "orthonormal basis of S, state units"},
         "dimension": lin.A.shape[0], "free_parameters": int(lin.p),
+        "grid": plant.grid_check(st.layout.xi0) | {"refined": orbit.metrics.get("refined", 1),
+                                                   "steps_per_phase": orbit.phase("R").steps},
         "all_eigenvalues": [[float(z.real), float(z.imag)]  # every eigenvalue of A, by decreasing |λ|
                             for z in sorted(np.linalg.eigvals(lin.A), key=abs, reverse=True)],
         "timings": {"orbit_seconds": t1 - t0, "jacobians_seconds": t2 - t1},

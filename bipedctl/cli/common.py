@@ -16,6 +16,7 @@ from rich.console import Console
 from rich.markup import escape
 
 from bipedctl.config.errors import ConfigError
+from bipedctl.poincare.stride import FlowDiverged
 
 console = Console()
 err_console = Console(stderr=True)
@@ -23,7 +24,7 @@ err_console = Console(stderr=True)
 
 def handles_bad_input(func):
     """Run a command; a ConfigError prints ``error: file: key: message`` (a line per problem)
-    and exits 2."""
+    and exits 2; a diverged production map (FlowDiverged) prints what diverged and exits 1."""
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
@@ -33,6 +34,9 @@ def handles_bad_input(func):
             for line in str(exc).splitlines():  # every problem of the file, one line each
                 err_console.print(f"[bold red]error:[/] {escape(line)}", highlight=False, soft_wrap=True)
             raise typer.Exit(2) from None
+        except FlowDiverged as exc:  # a numerical failure is not bad input: exit 1, no traceback
+            err_console.print(f"[bold red]numerical failure:[/] {escape(str(exc))}", highlight=False, soft_wrap=True)
+            raise typer.Exit(1) from None
 
     return wrapper
 

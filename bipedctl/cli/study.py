@@ -14,10 +14,12 @@ from bipedctl.config.study import StudySpec, load_study
 from bipedctl.control.layout import ControllerLayout, load_controller
 from bipedctl.gait import load_gait
 from bipedctl.gait.orbit import Orbit
-from bipedctl.gait.service import GaitFailed, obtain_orbit
+from bipedctl.gait.service import GaitFailed, obtain_orbit, refined_orbit
 from bipedctl.model import build_model, load_robot
 from bipedctl.model.robot import RobotModel
 from bipedctl.poincare import PoincarePlant
+
+RK4_REACH = 2.0  # the largest |hλ| a refinement aims at (RK4's real-axis limit is 2.785)
 
 
 @dataclass
@@ -42,8 +44,19 @@ class Study:
         return cls(spec, paths, model, layout)
 
     def orbit(self, log=None) -> Orbit:
-        return obtain_orbit(self.model, self.paths["robot"], self.paths["gait"],
-                            self.paths.get("orbit"), log=log)
+        """The study's orbit, on a grid fine enough for the controller's initial gains: when
+        RK4 cannot follow their fastest closed-loop mode (|R(hλ)| > 1), the orbit is refined
+        until |hλ| ≤ ``RK4_REACH`` (issue: high gains on a small robot)."""
+        orbit = obtain_orbit(self.model, self.paths["robot"], self.paths["gait"],
+                             self.paths.get("orbit"), log=log)
+        check = self.plant(orbit).grid_check(self.layout.xi0)
+        if check["ok"]:
+            return orbit
+        factor = int(np.ceil(check["fastest"] / RK4_REACH))
+        if log:
+            log(f"the gains' fastest mode needs |hλ| = {check['fastest']:.3g} (RK4 amplifies it "
+                f"{check['amplification']:.3g}×): refining the orbit {factor}× finer")
+        return refined_orbit(self.model, orbit, factor)
 
     def orbit_or_exit(self) -> Orbit:
         """The orbit, or a clear message and exit status 1 when the gait cannot be designed."""
@@ -54,8 +67,10 @@ class Study:
             raise typer.Exit(1) from None
 
     def plant(self, orbit: Orbit) -> PoincarePlant:
-        """The return map's linearizations with the study's H2 output."""
-        return PoincarePlant(self.model, orbit, self.layout, output=self.spec.output)
+        """The return map's linearizations with the study's H2 output (one per orbit)."""
+        if getattr(self, "_plant", (None, None))[0] is not orbit:
+            self._plant = (orbit, PoincarePlant(self.model, orbit, self.layout, output=self.spec.output))
+        return self._plant[1]
 
     def model_strides(self, orbit: Orbit) -> list:
         """A stride-map evaluator (process pool) per design model; close each after use."""

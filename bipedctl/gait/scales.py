@@ -17,9 +17,13 @@ from bipedctl.config.gait import GaitSpec
 from bipedctl.model.legs import leg
 from bipedctl.model.robot import RobotModel
 
-STEP_TIME = (0.65, 6.5)  # step duration bounds in √(L/g)
-FOOT_ABOVE = 2.16e-3  # the swing foot's least height between its lift-off and touchdown, in L
-THETA_RATE = 0.0154  # the least θ̇, in √(g/L)
+# The optimizer's former constants for the shipped human leg (L = 0.9275 m, g = 9.81), in the
+# robot's units, so that the shipped gaits solve to the same orbits: 0.2–2 s steps, the swing
+# foot 2 mm up, θ̇ ≥ 0.05 rad/s.
+_HUMAN_TIME = (0.9275 / 9.81) ** 0.5
+STEP_TIME = (0.2 / _HUMAN_TIME, 2.0 / _HUMAN_TIME)  # step duration bounds in √(L/g): 0.65–6.5
+FOOT_ABOVE = 0.002 / 0.9275  # the swing foot's least height between lift-off and touchdown, in L
+THETA_RATE = 0.05 * _HUMAN_TIME  # the least θ̇, in √(g/L): 0.0154
 MAX_FROUDE = 1.0  # v²/(g L): beyond it the stance leg would have to pull (walking, not running)
 MAX_STEP = 1.8  # step length in L (the initial guess opens the legs to at most 2·arcsin 0.9)
 
@@ -53,7 +57,7 @@ def infeasible(model: RobotModel, spec: GaitSpec) -> list[tuple[str, str]]:
     key = "step_duration" if spec.step_duration else "step_length"
     if not lo <= T <= hi:
         errs.append((key, f"a step of {T:.3g} s is outside [{lo:.3g}, {hi:.3g}] s, i.e. "
-                     f"[{STEP_TIME[0]}, {STEP_TIME[1]}]·√(L/g) for this robot's {L:.3g} m leg"))
+                     f"[{STEP_TIME[0]:.2f}, {STEP_TIME[1]:.2f}]·√(L/g) for this robot's {L:.3g} m leg"))
     froude = spec.speed**2 / (sc.gravity * L)
     if froude >= MAX_FROUDE:
         errs.append(("speed", f"Froude number v²/(gL) = {froude:.3g} ≥ {MAX_FROUDE}: {spec.speed:g} m/s is "

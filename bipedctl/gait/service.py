@@ -73,3 +73,29 @@ def obtain_orbit(model: RobotModel, robot_path: Path, gait_path: Path,
     orbit = design_orbit(model, robot_path, gait_path, log=log)
     orbit.save(cached)
     return orbit
+
+
+def refined_orbit(model: RobotModel, orbit: Orbit, factor: int) -> Orbit:
+    """The same gait on a grid ``factor`` times finer (Newton on the fine multiple-shooting
+    equations, u*(θ) fixed), for gains whose fastest closed-loop mode the production grid
+    cannot follow. Cached beside the orbit it refines. A free gait is refined by its gait
+    file's ``substeps`` instead (its heading closure is part of the gait solve)."""
+    import dataclasses
+
+    from bipedctl.gait.optimize import StepSolution, refine_orbit
+
+    if not orbit.symmetric:
+        raise GaitFailed(f"the gains need a grid {factor}× finer: raise the free gait's substeps {factor}×")
+    key = f"{orbit.hashes.get('key', 'orbit')}-x{factor}"
+    cached = cache_dir() / "orbits" / f"{key}.npz"
+    if cached.is_file():
+        return Orbit.load(cached)
+    right = StepSolution("R", orbit.nodes, orbit.T, orbit.alpha, orbit.c, tuple(orbit.theta_range))
+    steps, _, residual = refine_orbit(model, [right], factor, mirror=orbit.mirror)
+    if residual > 1e-8:
+        raise GaitFailed(f"refining the orbit {factor}× left a fixed-point residual of {residual:.2e}")
+    fine = dataclasses.replace(orbit, nodes=steps[0].nodes, T=steps[0].T,
+                               hashes=orbit.hashes | {"key": key},
+                               metrics=orbit.metrics | {"refined": factor, "refined_residual": residual})
+    fine.save(cached)
+    return fine

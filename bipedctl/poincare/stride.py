@@ -31,6 +31,18 @@ from bipedctl.gait.orbit import Orbit, PhaseOrbit
 from bipedctl.model.robot import OTHER, RobotModel
 
 
+class FlowDiverged(ValueError):
+    """The production map's integration left the orbit's neighbourhood (non-finite state, or
+    the guard never reached): the message says which phase and why."""
+
+
+def rk4_amplification(z: np.ndarray) -> np.ndarray:
+    """|R(z)| of RK4, R(z) = 1 + z + z²/2 + z³/6 + z⁴/24: a mode with eigenvalue λ of the
+    stage Jacobian grows by |R(hλ)| per step of the discrete map, which is a faithful copy
+    of the continuous closed loop only where |R(hλ)| ≤ 1 for its stable modes."""
+    return np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)
+
+
 def _np(x) -> np.ndarray:
     return np.array(x, dtype=float)
 
@@ -115,6 +127,21 @@ class StancePhase:
         Kq, Kv = self.layout.gains(xi, self.stance)
         return -(np.einsum("me,nsex->nsmx", Kq, self.E) + np.einsum("me,nsex->nsmx", Kv, self.Ed))
 
+    def grid_check(self, xi: np.ndarray, every: int = 1) -> tuple[float, float]:
+        """(max |R(hλ)| over the stable modes of every ``every``-th node's stage Jacobians
+        F0 + G U(ξ), max |hλ|): beyond 1 the RK4 grid cannot follow the closed loop's
+        fastest mode (high gains on a small inertia), and the map's A is that of the
+        integrator, not of the robot."""
+        Kq, Kv = self.layout.gains(xi, self.stance)
+        E, Ed = self.E[::every], self.Ed[::every]
+        U = -(np.einsum("me,nsex->nsmx", Kq, E) + np.einsum("me,nsex->nsmx", Kv, Ed))
+        J = self.F0[::every] + np.einsum("nsxm,nsmy->nsxy", self.G[::every], U)
+        lam = np.linalg.eigvals(J.reshape(-1, *J.shape[2:])).ravel() * self.phase.h
+        stable = lam[lam.real < 0]
+        if not stable.size:
+            return 0.0, 0.0
+        return float(rk4_amplification(stable).max()), float(np.abs(stable).max())
+
     def _end_velocity(self) -> np.ndarray:
         """v = ∂x_end/∂τ of the last RK4 step at τ = h, feedforward (exact for the map)."""
         h, F = self.phase.h, self.F0[-1]
@@ -169,6 +196,8 @@ class StancePhase:
         x = np.array(x0, dtype=float)
         for k in range(N - 1):
             x = self._step(x, h, self.z[k], U[k])
+        if not np.all(np.isfinite(x)):
+            raise FlowDiverged(f"the {self.stance}-stance flow diverged (non-finite state before the guard)")
         xr = self.phase.nodes[:, N - 1]
 
         def last(tau):
@@ -182,6 +211,10 @@ class StancePhase:
         lo, hi = 0.2 * h, 1.5 * h
         while height(hi) > 0 and hi < 3 * h:  # one RK4 step of more than ~2h is meaningless
             hi += 0.5 * h
+        ends = (height(lo), height(hi))
+        if not np.all(np.isfinite(ends)) or ends[0] * ends[1] > 0:
+            raise FlowDiverged(f"the {self.stance}-stance flow does not reach the guard in its last step "
+                               f"(swing-foot heights {ends[0]:.3g}, {ends[1]:.3g} m)")
         tau = brentq(height, lo, hi, xtol=1e-15, rtol=1e-15)
         return last(tau), (N - 1) * h + tau
 
@@ -234,6 +267,12 @@ class PoincarePlant:
             self.C_full = _np(cs.Function("C", [x], [cs.jacobian(vcom, x)])(self.x_star))
         else:
             raise ValueError(f"unknown output {self.output!r}")
+
+    def grid_check(self, xi: np.ndarray, every: int = 1) -> dict:
+        """The RK4 grid against the closed loop at ξ (see :meth:`StancePhase.grid_check`):
+        {"amplification": max |R(hλ)|, "fastest": max |hλ|, "ok": amplification ≤ 1}."""
+        amp, fast = zip(*(ph.grid_check(xi, every) for ph in self.phases.values()), strict=True)
+        return {"amplification": max(amp), "fastest": max(fast), "ok": max(amp) <= 1 + 1e-9}
 
     def _invariant_heading(self) -> int | None:
         """The heading's index in q when the closed loop cannot see it, else None.
@@ -310,6 +349,15 @@ class PoincarePlant:
         """In the balanced chart s = D⁻¹Uᵀ(x − x*): D (diagonal, from the initial A) evens
         out positions against velocities, which the Cholesky NLP of a BMI step needs;
         eigenvalues and the H2 norm do not depend on the chart."""
+        check = self.grid_check(xi, every=8)  # every 8th node: 5 ms, the gains vary slowly along θ
+        if not check["ok"]:  # a ξ whose gains the grid cannot follow: NaN, which every design rejects
+            self.rejected = (f"the RK4 grid cannot follow these gains (|hλ| up to {check['fastest']:.3g}, "
+                             f"amplified {check['amplification']:.3g}× per step)")
+            shape = self.chart.shape[1]
+            p, nd = len(self.free), len(self.channels)
+            return Linearization(np.full((shape, shape), np.nan), np.full((shape, nd), np.nan),
+                                 np.full((self.C_full.shape[0], shape), np.nan),
+                                 np.full((p, shape, shape), np.nan), np.full((p, shape, nd), np.nan))
         DP, B, dDP, dB = self.full_jacobians(xi)
         U = self.chart
         A = U.T @ DP @ U
