@@ -23,6 +23,7 @@ from bipedctl.config.errors import ConfigError
 from bipedctl.config.robot import RobotSpec
 from bipedctl.config.robustness import Cell, RobustnessGrid, load_grid
 from bipedctl.gait import load_gait
+from bipedctl.gait.scales import GaitScale
 from bipedctl.model import build_model
 from bipedctl.report.meta import provenance
 
@@ -58,7 +59,8 @@ def cell_trial(study: Path | None, controller: Path | None, cell: Cell, steps: i
     x0[n:] += perturb * rng.normal(size=n)
     d = cell.disturbance * rng.normal(size=(steps, n)) if cell.disturbance else None
     robot = build_model(perturbed_robot(st.model.spec, cell.mass_error, rng)) if cell.mass_error else None
-    limit = load_gait(st.paths["gait"]).torque_limit if cell.torque_limit == "gait" else cell.torque_limit
+    limit = (GaitScale.of(st.model).resolved(load_gait(st.paths["gait"])).torque_limit
+             if cell.torque_limit == "gait" else cell.torque_limit)
     sim = make_simulator(st, orbit, st.layout.xi0, cell.model, cell.contact_spec(), steps, limit, robot)
     r = sim.run(x0, steps, d)
     out = {"seed": seed, "fell": r.fell, "reason": r.reason, "steps": r.steps,

@@ -19,7 +19,8 @@ def _human() -> RobotSpec:
 
 
 def _reference() -> tuple[GaitScale, GaitSpec, ControllerSpec]:
-    return (GaitScale.of(build_model(_human())), load_spec(GaitSpec, config_path("gaits", "biped3d-0.6-soft-landing")),
+    human = GaitScale.of(build_model(_human()))
+    return (human, human.resolved(load_spec(GaitSpec, config_path("gaits", "biped3d-0.6-soft-landing"))),
             load_spec(ControllerSpec, config_path("controllers", "biped3d")))
 
 

@@ -15,8 +15,10 @@ class GaitSpec(BaseModel):
     step_length: PositiveFloat | None = None  # [m]; or give step_duration
     step_duration: PositiveFloat | None = None  # [s]
     friction: PositiveFloat = 0.6
-    torque_limit: PositiveFloat = 250.0  # [N m], every actuator
-    clearance: float = Field(0.04, ge=0)  # swing-foot height at mid-step [m]
+    # Defaults None: the shipped human biped's values (250 N m, 4 cm, 2 cm/s) scaled to the
+    # robot's m g L, L and √(g L) (bipedctl/gait/scales.py); the gait report lists the values used.
+    torque_limit: PositiveFloat | None = None  # [N m], every actuator (and each joint's own effort)
+    clearance: float | None = Field(None, ge=0)  # swing-foot height at mid-step [m]
     # "mid": the clearance at mid-step only; "parabola": z_swing ≥ 4 c s(1 − s) at every node
     # (s = t/T). With "mid" the optimum skims 1.3 cm above the ground for the last third of
     # the step, so a 0.02 rad lean lands the foot early (steps 30% short on rigid ground).
@@ -31,8 +33,8 @@ class GaitSpec(BaseModel):
     rate_weight: float = Field(0.05, ge=0)  # penalty on |du*/dθ| (torque rate)
     phasing: dict[str, float] | None = None  # θ = Σ c_j q_j in right stance (default: leg angle)
     symmetric: bool = True  # left step = mirrored right step; false: both steps free (twice the NLP)
-    liftoff_velocity: float = Field(0.02, ge=0)  # trailing foot's upward speed after impact [m/s]
-    landing_velocity: float = Field(0.02, ge=0)  # swing foot's downward speed at impact [m/s]
+    liftoff_velocity: float | None = Field(None, ge=0)  # trailing foot's upward speed after impact [m/s]
+    landing_velocity: float | None = Field(None, ge=0)  # swing foot's downward speed at impact [m/s]
     # swing foot's horizontal speed at impact [m/s] at most (None: free). A rigid impact stops
     # any sliding foot at once; soft ground lets it slide while the contact builds up.
     landing_tangential_velocity: float | None = Field(None, ge=0)

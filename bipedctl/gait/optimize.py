@@ -391,6 +391,7 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
     Symmetric gait: the right step, periodic through the R→L impact and the mirror S.
     Free gait: a right and a left step, periodic through both impacts, warm-started from
     the symmetric optimum mirrored; see :func:`refine_orbit` for its heading."""
+    spec = GaitScale.of(model).resolved(spec)  # the defaults in the robot's own units
     t_start = time.perf_counter()
     if not spec.symmetric and warm is None:  # a cold free 3D NLP crawls; its symmetric twin does not
         if log:

@@ -26,6 +26,10 @@ FOOT_ABOVE = 0.002 / 0.9275  # the swing foot's least height between lift-off an
 THETA_RATE = 0.05 * _HUMAN_TIME  # the least θ̇, in √(g/L): 0.0154
 MAX_FROUDE = 1.0  # v²/(g L): beyond it the stance leg would have to pull (walking, not running)
 MAX_STEP = 1.8  # step length in L (the initial guess opens the legs to at most 2·arcsin 0.9)
+# gait-spec defaults: (the shipped human's value, its unit) for a robot of its own size
+_HUMAN_L, _HUMAN_MGL = 0.9275, 75.0 * 9.81 * 0.9275
+DEFAULTS = {"torque_limit": (250.0, "mgL"), "clearance": (0.04, "L"),
+            "liftoff_velocity": (0.02, "v"), "landing_velocity": (0.02, "v")}
 
 
 @dataclass(frozen=True)
@@ -47,6 +51,13 @@ class GaitScale:
     def step_time_bounds(self) -> tuple[float, float]:
         return STEP_TIME[0] * self.time, STEP_TIME[1] * self.time
 
+    def resolved(self, spec: GaitSpec) -> GaitSpec:
+        """``spec`` with every default left open (None) filled in this robot's units."""
+        unit = {"L": self.leg_length / _HUMAN_L, "mgL": self.weight * self.leg_length / _HUMAN_MGL,
+                "v": float(np.sqrt(self.gravity * self.leg_length / (9.81 * _HUMAN_L)))}
+        fill = {k: value * unit[u] for k, (value, u) in DEFAULTS.items() if getattr(spec, k) is None}
+        return spec.model_copy(update=fill)
+
 
 def infeasible(model: RobotModel, spec: GaitSpec) -> list[tuple[str, str]]:
     """(key, message) for every target the robot cannot walk, in its own units."""
@@ -67,6 +78,6 @@ def infeasible(model: RobotModel, spec: GaitSpec) -> list[tuple[str, str]]:
                      f"for this robot's {L:.3g} m leg"))
     if spec.step_width is not None and spec.step_width > L:
         errs.append(("step_width", f"{spec.step_width:g} m is wider than the {L:.3g} m leg"))
-    if spec.clearance > 0.5 * L:
+    if spec.clearance is not None and spec.clearance > 0.5 * L:
         errs.append(("clearance", f"{spec.clearance:g} m is more than half the {L:.3g} m leg"))
     return errs

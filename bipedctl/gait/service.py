@@ -12,7 +12,7 @@ from bipedctl.config.loader import spec_hash
 from bipedctl.gait import cache_dir, load_gait, orbit_key
 from bipedctl.gait.optimize import phasing_vector, solve_gait, to_orbit
 from bipedctl.gait.orbit import Orbit
-from bipedctl.gait.scales import infeasible
+from bipedctl.gait.scales import GaitScale, infeasible
 from bipedctl.model.robot import RobotModel
 
 
@@ -50,6 +50,7 @@ def design_orbit(model: RobotModel, robot_path: Path, gait_path: Path,
     sol = solve_gait(model, spec, log=log, print_level=print_level)
     orbit = to_orbit(model, sol, {"key": orbit_key(robot_path, gait_path),
                                   "robot": spec_hash(robot_path), "gait": spec_hash(gait_path)})
+    orbit.metrics["settings"] = GaitScale.of(model).resolved(spec).model_dump()  # the values used
     why = gait_is_valid(orbit, spec.fixed_point_tol)
     if why:
         raise GaitFailed(why, orbit)

@@ -1,0 +1,67 @@
+"""Scale invariance (issue: any size of robot): the planar biped scaled geometrically to 1/4
+(lengths × 1/4, masses × 1/64, inertias × 1/1024; gains as torque per radian, m g L, and its
+time √(L/g)) walks the same dimensionless gait and gets the same ρ(ξ⁰) and exp design."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+from bipedctl.config.loader import config_path
+
+S = 0.25  # length scale; time scales by √S, velocity by √S, torque by S⁴ (m g L)
+
+
+def _scaled_files(tmp_path, robot: str, gait: str, controller: str) -> None:
+    r = yaml.safe_load(config_path("robots", robot).read_text())
+    for lk in r["links"]:
+        lk["origin"] = [S * v for v in lk.get("origin", [0, 0, 0])]
+        lk["com"] = [S * v for v in lk["com"]]
+        lk["mass"] *= S**3
+        lk["inertia"] = [[S**5 * v for v in row] for row in lk["inertia"]]
+    for foot in r["feet"].values():
+        foot["point"] = [S * v for v in foot["point"]]
+    g = yaml.safe_load(config_path("gaits", gait).read_text())
+    g |= {"robot": "robot.yaml", "speed": g["speed"] * S**0.5, "step_length": g["step_length"] * S,
+          "clearance": g["clearance"] * S}
+    c = yaml.safe_load(config_path("controllers", controller).read_text())
+    c["kp"], c["kd"] = c["kp"] * S**4, c["kd"] * S**4.5
+    for name, data in (("robot", r), ("gait", g), ("controller", c)):
+        (tmp_path / f"{name}.yaml").write_text(yaml.safe_dump(data))
+    (tmp_path / "study.yaml").write_text(yaml.safe_dump(
+        {"name": "small", "robot": "robot.yaml", "gait": "gait.yaml", "controller": "controller.yaml",
+         "exp": {"w": 0.1, "max_iter": 10}}))
+
+
+def test_quarter_size_planar_biped_is_the_same_dimensionless_robot(tmp_path, study, orbit, planar_plant,
+                                                                   planar_design):
+    """The planar orbit in the small robot's units (rates / √S, T × √S, torques × S⁴) is a
+    fixed point of the small robot's map, with the same ρ(ξ⁰), and the exp design follows
+    the same path. (The gait optimizer itself lands on another local optimum for the small
+    robot: its NLP is not scaled to the robot's units yet, so that is not asserted here.)"""
+    import dataclasses
+
+    from bipedctl.bmi import design_exp
+    from bipedctl.bmi.linear import spectral_radius
+    from bipedctl.cli.study import Study
+    from bipedctl.poincare import PoincarePlant
+
+    _scaled_files(tmp_path, "biped2d", "biped2d-0.6", "biped2d")
+    small = Study.open(tmp_path / "study.yaml")
+    n, time = study.model.n, S**0.5
+    nodes = orbit.nodes.copy()
+    nodes[n:] /= time
+    o = dataclasses.replace(orbit, nodes=nodes, T=orbit.T * time, alpha=orbit.alpha * S**4)
+    plant = PoincarePlant(small.model, o, small.layout)
+    x = o.x_star
+    assert np.abs(plant.stride(x, small.layout.xi0) - x).max() < 1e-9
+    assert plant.grid_check(small.layout.xi0)["fastest"] == pytest.approx(
+        planar_plant.grid_check(study.layout.xi0)["fastest"], rel=1e-9)
+    rho_big = spectral_radius(planar_plant(study.layout.xi0).A)
+    assert spectral_radius(plant(small.layout.xi0).A) == pytest.approx(rho_big, rel=1e-8)
+    ref = planar_design(0.97, 10)
+    res = design_exp(plant, small.layout.xi0, w=0.1, max_iter=10, target_rho=0.97)
+    assert res.status == "converged" and len(res.iterations) == len(ref.iterations)
+    assert res.final.spectral_radius == pytest.approx(ref.final.spectral_radius, rel=1e-6)
+    np.testing.assert_allclose(res.xi, ref.xi, atol=1e-5)  # ξ is dimensionless (output_pd: H)
