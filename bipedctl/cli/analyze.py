@@ -12,7 +12,7 @@ from rich.table import Table
 
 from bipedctl.bmi.iterate import Evaluation
 from bipedctl.bmi.linear import peak_gain
-from bipedctl.cli.common import console, handles_bad_input, write_json
+from bipedctl.cli.common import console, handles_bad_input, write_json, write_page
 from bipedctl.cli.study import Study
 from bipedctl.report.meta import provenance
 from bipedctl.report.plots import eigenvalue_plot
@@ -63,3 +63,4 @@ def analyze(study: StudyArg = None,
                             for z in sorted(np.linalg.eigvals(lin.A), key=abs, reverse=True)],
         "timings": {"orbit_seconds": t1 - t0, "jacobians_seconds": t2 - t1},
         "provenance": provenance(st.hashes())})
+    write_page(out)

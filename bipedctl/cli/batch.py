@@ -10,7 +10,7 @@ from typing import Annotated
 
 import typer
 
-from bipedctl.cli.common import console, handles_bad_input, write_json
+from bipedctl.cli.common import console, handles_bad_input, write_json, write_page
 from bipedctl.cli.design import run_design
 from bipedctl.config.errors import ConfigError
 from bipedctl.config.study import load_study
@@ -51,6 +51,7 @@ def batch(studies: Annotated[list[Path], typer.Argument(help="Study YAML files."
                          "h2_norm": rep["final"]["h2_norm"], "seconds": time.perf_counter() - t0,
                          "folder": str(folder)})
     write_json(out / "summary.json", {"designs": rows})
+    write_page(out)
     for r in rows:
         h2 = "—" if r["h2_norm"] is None else f"{r['h2_norm']:.4g}"  # null: not finite (unstable)
         console.print(f"{r['study']:<32} {r['kind']:<4} {r['status']:<14} ρ {r['initial_spectral_radius']:.4g} → "

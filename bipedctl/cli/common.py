@@ -81,3 +81,11 @@ def _jsonable(obj):
 
 def is_terminal() -> bool:
     return sys.stdout.isatty()
+
+
+def write_page(out: Path) -> Path:
+    """``out/report.html``: the folder's self-contained page (figures, summary, inputs)."""
+    from bipedctl.report.html import report_page
+
+    write_atomic(out / "report.html", report_page(out))
+    return out / "report.html"

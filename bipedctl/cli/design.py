@@ -24,13 +24,13 @@ from bipedctl.bmi.iterate import (
 from bipedctl.bmi.linear import h2_norm, spectral_radius
 from bipedctl.bmi.nonsmooth import NonsmoothExpStep
 from bipedctl.cli.analyze import OutOpt, StudyArg, eigen_table
-from bipedctl.cli.common import console, handles_bad_input, write_atomic, write_json
+from bipedctl.cli.common import console, handles_bad_input, write_atomic, write_json, write_page
 from bipedctl.cli.study import Study
 from bipedctl.config.errors import ConfigError
 from bipedctl.control.layout import ControllerLayout
 from bipedctl.poincare.measured import MatchedChannels, touchdown_mismatch
 from bipedctl.report.meta import provenance
-from bipedctl.report.plots import eigenvalue_plot
+from bipedctl.report.plots import design_progress_plot, eigenvalue_plot, gains_plot
 
 app = typer.Typer(help="Iterative BMI design (exponential or H2).", no_args_is_help=True)
 
@@ -197,8 +197,15 @@ def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, override
     console.print(f"[bold]{res.status}[/]: {res.reason}; ρ {res.initial.spectral_radius:.4f} → "
                   f"{res.final.spectral_radius:.4f}, H2 {res.initial.h2_norm:.4g} → {res.final.h2_norm:.4g}")
     out.mkdir(parents=True, exist_ok=True)
+    target = getattr(cfg, "target_rho", None)
     eigenvalue_plot(out / "eigenvalues.png", {"initial": np.linalg.eigvals(initial.A),
-                                              "designed": np.linalg.eigvals(final.A)})
+                                              "designed": np.linalg.eigvals(final.A)}, target=target)
+    design_progress_plot(out / "progress.png", [r.__dict__ for r in history], target=target,
+                         initial={"spectral_radius": res.initial.spectral_radius, "h2_norm": res.initial.h2_norm})
+    gains_plot(out / "gains.png", [(f"{b.phase} stance, {b.subsystem}: {b.kind}", m0, m1, rows, cols, b.free)
+                                   for (b, m0, rows, cols), (_, m1, _, _) in zip(
+                                       st.layout.block_matrices(st.layout.xi0), st.layout.block_matrices(res.xi),
+                                       strict=True)])
     write_atomic(out / "controller.yaml", controller_yaml(st.layout, res.xi))
     models = {"initial": _models_report(plant, st.layout.xi0), "final": _models_report(plant, res.xi)}
     if models["final"]:
@@ -210,6 +217,7 @@ def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, override
                               "seconds": time.perf_counter() - t0,
                               "provenance": provenance(st.hashes())}
     write_json(out / "report.json", report)
+    write_page(out)
     if res.status != "converged":
         raise typer.Exit(1)
 

@@ -10,7 +10,7 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from bipedctl.cli.common import console, handles_bad_input, is_terminal, write_json
+from bipedctl.cli.common import console, handles_bad_input, is_terminal, write_json, write_page
 from bipedctl.config.loader import config_path, spec_hash
 from bipedctl.gait import load_gait
 from bipedctl.gait.service import GaitFailed, design_orbit
@@ -52,6 +52,7 @@ def gait(spec: Annotated[Path | None, typer.Argument(help="Gait YAML (default: 3
     write_json(out / "report.json", {"status": "failed" if failed else "ok", "reason": failed,
                                      "metrics": m, "provenance": provenance(
                                          {"robot": spec_hash(robot_path), "gait": spec_hash(gait_path)})})
+    write_page(out)
     if failed:
         console.print(f"[red]gait failed:[/] {failed}")
         raise typer.Exit(1)

@@ -9,6 +9,7 @@ from bipedctl.cli import design, robot
 from bipedctl.cli.analyze import analyze
 from bipedctl.cli.batch import batch
 from bipedctl.cli.gait import gait
+from bipedctl.cli.report import report
 from bipedctl.cli.robustness import robustness
 from bipedctl.cli.schema import schema
 from bipedctl.cli.simulate import simulate
@@ -27,6 +28,7 @@ app.command()(simulate)
 app.command()(batch)
 app.command()(robustness)
 app.command()(schema)
+app.command()(report)
 
 
 @app.command()

@@ -16,7 +16,7 @@ import numpy as np
 import typer
 
 from bipedctl.cli.analyze import StudyArg
-from bipedctl.cli.common import console, handles_bad_input, is_terminal, write_atomic, write_json
+from bipedctl.cli.common import console, handles_bad_input, is_terminal, write_atomic, write_json, write_page
 from bipedctl.cli.simulate import check_model, make_simulator
 from bipedctl.cli.study import Study
 from bipedctl.config.errors import ConfigError
@@ -177,6 +177,7 @@ def robustness(study: StudyArg = None,
     out.mkdir(parents=True, exist_ok=True)
     _heat_map(matrix, labels, out / "robustness.png")
     write_json(out / "robustness.json", report)
+    write_page(out)
     write_atomic(out / "README.txt", "robustness.png: fall rate per cell (rows) and controller (columns), "
                  "annotated with the fall rate and the mean number of steps walked.\n")
     _print_table(matrix, labels)

@@ -12,7 +12,7 @@ import typer
 from rich.progress import Progress
 
 from bipedctl.cli.analyze import StudyArg
-from bipedctl.cli.common import console, handles_bad_input, write_atomic, write_json
+from bipedctl.cli.common import console, handles_bad_input, write_atomic, write_json, write_page
 from bipedctl.cli.study import Study
 from bipedctl.config.contact import CONTACT_SPECS, MujocoContactSpec
 from bipedctl.config.errors import ConfigError
@@ -169,10 +169,11 @@ def simulate(study: StudyArg = None,
     r = results["controller"]
     np.savez(out / "trajectories.npz", samples=r.samples,
              **{f"t_{k}": t for k, t in enumerate(r.times)}, **{f"x_{k}": x for k, x in enumerate(r.states)})
-    _plots(st, results, out)
+    _plots(st, results, out, {label: design_name(path, st) for label, (path, _) in runs.items()})
     stick_figure_gif(out / "walk.gif", st.model, r)
     report["provenance"] = provenance(st.hashes())
     write_json(out / "summary.json", report)
+    write_page(out)
     if trials > 1:  # the fall rate decides (the first walk is trial 0 of the K)
         if any(m["fall_rate"] > max_fall_rate for m in report["monte_carlo"].values()):
             raise typer.Exit(1)
@@ -180,7 +181,14 @@ def simulate(study: StudyArg = None,
         raise typer.Exit(1)
 
 
-def _plots(st: Study, results: dict[str, SimulationResult], out: Path) -> None:
+def design_name(path: Path | None, st: Study) -> str:
+    """How a figure names a controller: its design folder, else the study's name."""
+    if path is None:
+        return f"{st.spec.name} (initial ξ)"
+    return Path(path).resolve().parent.name if Path(path).name == "controller.yaml" else Path(path).stem
+
+
+def _plots(st: Study, results: dict[str, SimulationResult], out: Path, names_of: dict[str, str]) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -198,7 +206,7 @@ def _plots(st: Study, results: dict[str, SimulationResult], out: Path) -> None:
         ax.set_xlabel(f"{c} [deg]")
         ax.set_ylabel("rate [deg/s]")
     for label, res in results.items():
-        axes[-1].semilogy(res.com_velocity_deviation + 1e-16, label=label)
+        axes[-1].semilogy(res.com_velocity_deviation + 1e-16, label=names_of.get(label, label))
     axes[-1].set_xlabel("stride")
     axes[-1].set_ylabel("‖v_com − v_com*‖ [m/s]")
     axes[-1].legend()

@@ -202,5 +202,18 @@ class ControllerLayout:
                 Kv[e.row, e.col] += e.wv * xi[k]
         return Kq, Kv
 
+    def block_matrices(self, xi: np.ndarray) -> list[tuple[Block, np.ndarray, list[str], list[str]]]:
+        """Every parameter block of ξ as (block, its matrix, row labels = actuators, column
+        labels = the signals it multiplies), for pictures of the gains."""
+        out = []
+        for b in self.blocks:
+            loc = self.local(b.subsystem)
+            sig = loc.coordinates if b.kind in ("H", "K1") else loc.global_variables
+            cols = (list(sig) if b.kind in ("H", "H_hat")
+                    else [*sig, *(f"{c}_dot" for c in sig)])[: b.shape[1]]
+            mat = np.asarray(xi[b.offset: b.offset + b.shape[0] * b.shape[1]], dtype=float).reshape(b.shape)
+            out.append((b, mat, list(loc.actuators[: b.shape[0]]), cols))
+        return out
+
     def named(self, xi: np.ndarray) -> dict[str, float]:
         return dict(zip(self.names, map(float, xi), strict=True))

@@ -10,20 +10,102 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+MARKERS = "oxs^Dv"
 
-def eigenvalue_plot(path: Path, sets: dict[str, np.ndarray]) -> None:
-    fig, ax = plt.subplots(figsize=(5, 5))
+
+def eigenvalue_plot(path: Path, sets: dict[str, np.ndarray], target: float | None = None,
+                    initial: str | None = "initial") -> plt.Figure:
+    """Left: the unit circle with every set but ``initial`` at a scale where they are legible
+    (and the target radius); right: |λ| on a log axis against arg λ for all sets, so that an
+    initial ρ of 91 and a designed 0.67 read on one picture. The legend sits below the axes."""
+    inner = {k: v for k, v in sets.items() if k != initial} or sets
+    reach = max([1.0, *(float(np.abs(v).max()) for v in inner.values() if v.size)])
+    lim = 1.12 * min(reach, 3.0)
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 4.8), gridspec_kw={"width_ratios": [1, 1.25]})
     t = np.linspace(0, 2 * np.pi, 400)
-    ax.plot(np.cos(t), np.sin(t), "k--", lw=0.8, label="unit circle")
-    for (label, ev), mk in zip(sets.items(), "ox^s", strict=False):
-        ax.plot(ev.real, ev.imag, mk, label=label, mfc="none")
-    ax.set_xlabel("Re λ")
-    ax.set_ylabel("Im λ")
+    handles = [ax.plot(np.cos(t), np.sin(t), "k-", lw=0.8, label="unit circle")[0]]
+    if target is not None:
+        handles.append(ax.plot(target * np.cos(t), target * np.sin(t), "g--", lw=0.8,
+                               label=f"target ρ = {target:g}")[0])
+        ax2.axhline(target, color="g", ls="--", lw=0.8)
+    ax2.axhline(1.0, color="k", lw=0.8)
+    for (label, ev), mk in zip(sets.items(), MARKERS, strict=False):
+        ev = np.asarray(ev)
+        shown = ev[np.abs(ev) <= lim] if label in inner else ev[:0]
+        h = ax.plot(shown.real, shown.imag, mk, mfc="none", label=f"{label} (ρ = {np.abs(ev).max():.4g})")[0]
+        ax2.semilogy(np.degrees(np.angle(ev)), np.maximum(np.abs(ev), 1e-6), mk, mfc="none", color=h.get_color())
+        handles.append(h)
+    ax.set(xlim=(-lim, lim), ylim=(-lim, lim), xlabel="Re λ", ylabel="Im λ", title="eigenvalues of A")
     ax.set_aspect("equal")
-    ax.legend()
     ax.grid(alpha=0.3)
-    fig.tight_layout()
+    ax2.set(xlim=(-185, 185), xlabel="arg λ [deg]", ylabel="|λ| (log)", title="all eigenvalues, log modulus")
+    ax2.grid(alpha=0.3, which="both")
+    fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 4), frameon=False)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
     fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return fig
+
+
+def design_progress_plot(path: Path, records: list[dict], target: float | None = None,
+                         initial: dict | None = None) -> plt.Figure:
+    """ρ, the H2 norm (where finite), ‖Δξ‖ and the trust-region weight w per accepted
+    iteration (iteration 0: ``initial``'s ρ and H2; log axes where the range needs them);
+    each point marked by its step's solver status (filled: solved to optimality, open:
+    anything else, e.g. Ipopt's iteration cap)."""
+    start = [initial or {}]
+    series = [("ρ(A)", [r.get("spectral_radius") for r in start + records]),
+              ("H2 norm", [r.get("h2_norm") for r in start + records]),
+              ("‖Δξ‖", [None] + [r["step_norm"] for r in records]),
+              ("w", [None] + [r.get("w") for r in records])]
+    ok = np.array([True] + [str(r.get("solver_status", "")).startswith(("Solve_Succeeded", "BFGS"))
+                            for r in records])
+    fig, axes = plt.subplots(4, 1, figsize=(7, 8), sharex=True)
+    x = np.arange(len(records) + 1)
+    for ax, (label, ys) in zip(axes, series, strict=True):
+        y = np.array([np.nan if v is None else v for v in ys], dtype=float)
+        y[~np.isfinite(y) | (y <= 0)] = np.nan
+        ax.plot(x, y, "-", color="0.6", lw=0.8)
+        ax.plot(x[ok], y[ok], "o", color="C0", label="solved")
+        ax.plot(x[~ok], y[~ok], "o", mfc="none", color="C3", label="not at optimality")
+        finite = y[np.isfinite(y)]
+        if finite.size and finite.max() / finite.min() > 10:
+            ax.set_yscale("log")
+        if label == "ρ(A)":
+            ax.axhline(1.0, color="k", lw=0.8)
+            if target is not None:
+                ax.axhline(target, color="g", ls="--", lw=0.8)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3, which="both")
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("iteration")
+    axes[-1].xaxis.get_major_locator().set_params(integer=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return fig
+
+
+def gains_plot(path: Path, blocks: list[tuple[str, np.ndarray, np.ndarray, list[str], list[str], bool]]) -> None:
+    """Each parameter block (title, initial, designed, row labels, column labels, free) as
+    two annotated heat maps side by side on one colour scale; frozen blocks hatched."""
+    rows = len(blocks)
+    fig, axes = plt.subplots(rows, 2, figsize=(12, 1.0 + 2.6 * rows), squeeze=False, layout="constrained")
+    for (title, before, after, rlab, clab, free), pair in zip(blocks, axes, strict=True):
+        vmax = max(float(np.abs(before).max()), float(np.abs(after).max()), 1e-12)
+        for ax, mat, which in ((pair[0], before, "initial"), (pair[1], after, "designed")):
+            im = ax.imshow(mat, cmap="RdBu_r", vmin=-vmax, vmax=vmax, aspect="auto")
+            for (i, j), v in np.ndenumerate(mat):
+                ax.text(j, i, f"{v:.2g}", ha="center", va="center", fontsize=7,
+                        color="white" if abs(v) > 0.6 * vmax else "black")
+            if not free:
+                ax.add_patch(plt.Rectangle((-0.5, -0.5), mat.shape[1], mat.shape[0], fill=False,
+                                           hatch="//", edgecolor="0.4", lw=0))
+            ax.set_xticks(range(mat.shape[1]), clab, rotation=30, ha="right", fontsize=7)
+            ax.set_yticks(range(mat.shape[0]), rlab, fontsize=7)
+            ax.set_title(f"{title}, {which}" + ("" if free else " (frozen)"), fontsize=9)
+        fig.colorbar(im, ax=pair, fraction=0.03)
+    fig.savefig(path, dpi=100, bbox_inches="tight")
     plt.close(fig)
 
 
