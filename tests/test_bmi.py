@@ -287,3 +287,25 @@ def test_peak_gain_is_the_largest_power_norm():
     gain, k = peak_gain(A)
     assert gain == pytest.approx(max(powers)) and k == 1 + int(np.argmax(powers)) and k > 1
     assert gain > 10 * spectral_radius(A)
+
+
+def test_planar_design_is_the_same_with_one_and_two_blas_threads(tmp_path, cache):
+    """Reproducibility across thread counts: the planar exp design, run in fresh processes
+    with OPENBLAS_NUM_THREADS = 1 and 2, ends at the same ρ and H2 to 1e-9 relative."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    from bipedctl.config.loader import config_path
+
+    out = {}
+    for threads in (1, 2):
+        env = os.environ | {"OPENBLAS_NUM_THREADS": str(threads), "OMP_NUM_THREADS": str(threads)}
+        folder = tmp_path / f"t{threads}"
+        subprocess.run([sys.executable, "-m", "bipedctl.cli.main", "design", "exp",
+                        str(config_path("studies", "biped2d-exp")), "--out", str(folder)],
+                       env=env, check=True, capture_output=True)
+        out[threads] = json.loads((folder / "report.json").read_text())["final"]
+    assert out[1]["spectral_radius"] == pytest.approx(out[2]["spectral_radius"], rel=1e-9)
+    assert out[1]["h2_norm"] == pytest.approx(out[2]["h2_norm"], rel=1e-9)
