@@ -39,6 +39,22 @@ def _scalars(data: dict, prefix: str = "", depth: int = 2) -> list[tuple[str, st
     return rows
 
 
+KEY_FIELDS = ("study", "status", "reason", "initial.spectral_radius", "final.spectral_radius",
+              "initial.h2_norm", "final.h2_norm", "seconds", "fixed_point_residual", "model", "steps",
+              "controller.reason", "controller.steps", "compare.reason", "compare.steps",
+              "metrics.step_length", "metrics.speed", "metrics.cmt", "metrics.solver_status",
+              "worst_fall_rate", "wall_seconds")
+
+
+def _counts(data: dict) -> list[tuple[str, str]]:
+    out = []
+    if isinstance(data.get("iterations"), list):
+        out.append(("iterations", str(len(data["iterations"]))))
+    if isinstance(data.get("cells"), dict):
+        out.append(("cells", str(len(data["cells"]))))
+    return out
+
+
 def _table(header: list[str], rows: list[list[str]]) -> str:
     head = "".join(f"<th>{escape(h)}</th>" for h in header)
     body = "".join("<tr>" + "".join(f"<td>{cell}</td>" for cell in r) + "</tr>" for r in rows)
@@ -73,8 +89,10 @@ def _batch_table(folder: Path, data: dict) -> str:
 
 
 def _figures(folder: Path) -> str:
-    pngs = sorted(folder.glob("*.png"), key=lambda p: (next((i for i, k in enumerate(FIGURE_ORDER)
-                                                              if p.stem.startswith(k)), 99), p.name))
+    def rank(p: Path) -> tuple[int, str]:
+        return next((i for i, k in enumerate(FIGURE_ORDER) if p.stem.startswith(k)), 99), p.name
+
+    pngs = sorted((p for p in folder.glob("*.png") if not p.stem.startswith("page")), key=rank)
     out = []
     for p in pngs:
         data = base64.b64encode(p.read_bytes()).decode()
@@ -93,10 +111,13 @@ def report_page(folder: Path) -> str:
     if "designs" in data:
         parts.append(_batch_table(folder, data))
     rows = _scalars(data)
-    if rows:
-        parts.append(f"<h2>Summary ({escape(name)})</h2>" + _table(["field", "value"],
-                                                                    [[escape(k), escape(v)] for k, v in rows]))
+    key = [r for r in rows if r[0] in KEY_FIELDS] + _counts(data)
+    if key:
+        parts.append("<h2>Result</h2>" + _table(["quantity", "value"], [[escape(k), f"<b>{escape(v)}</b>"] for k, v in key]))
     parts.append("<h2>Figures</h2>" + (_figures(folder) or "<p>none</p>"))
+    if rows:
+        parts.append(f"<details><summary>every field of {escape(name)}</summary>"
+                     + _table(["field", "value"], [[escape(k), escape(v)] for k, v in rows]) + "</details>")
     prov = data.get("provenance", {})
     if prov:
         inputs = [[escape(k), f"<code>{escape(str(v))}</code>"] for k, v in prov.get("inputs", {}).items()]
