@@ -113,7 +113,8 @@ def report_page(folder: Path) -> str:
     rows = _scalars(data)
     key = [r for r in rows if r[0] in KEY_FIELDS] + _counts(data)
     if key:
-        parts.append("<h2>Result</h2>" + _table(["quantity", "value"], [[escape(k), f"<b>{escape(v)}</b>"] for k, v in key]))
+        cells = [[escape(k), f"<b>{escape(v)}</b>"] for k, v in key]
+        parts.append("<h2>Result</h2>" + _table(["quantity", "value"], cells))
     parts.append("<h2>Figures</h2>" + (_figures(folder) or "<p>none</p>"))
     if rows:
         parts.append(f"<details><summary>every field of {escape(name)}</summary>"
