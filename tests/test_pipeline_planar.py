@@ -23,7 +23,8 @@ def plant(study, orbit):
 
 def test_gait_meets_its_spec(orbit):
     m = orbit.metrics
-    assert m["constraint_violation"] < 1e-7
+    assert m["constraint_violation"] < 1e-7 and 0 <= m["fixed_point_residual"] < 1e-9
+    assert m["settings"]["landing_velocity"] == pytest.approx(0.02)  # the defaults used, in the report
     # the refinement to the production grid moves T by the coarse grid's RK4 error
     assert m["speed"] == pytest.approx(0.6, rel=1e-4)
     assert m["step_length"] == pytest.approx(0.40, rel=1e-4)

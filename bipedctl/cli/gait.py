@@ -12,7 +12,7 @@ from rich.table import Table
 
 from bipedctl.cli.common import console, handles_bad_input, is_terminal, write_json, write_page
 from bipedctl.config.loader import config_path, spec_hash
-from bipedctl.gait import load_gait
+from bipedctl.gait import cache_dir, load_gait
 from bipedctl.gait.service import GaitFailed, design_orbit
 from bipedctl.model import build_model, load_robot
 from bipedctl.report.meta import provenance
@@ -41,13 +41,14 @@ def gait(spec: Annotated[Path | None, typer.Argument(help="Gait YAML (default: 3
     table.add_column("quantity")
     table.add_column("value")
     for k in ("step_length", "step_duration", "speed", "cmt", "peak_torque", "min_normal_force",
-              "max_friction_ratio", "constraint_violation", "solver_status", "seconds"):
+              "max_friction_ratio", "constraint_violation", "fixed_point_residual", "solver_status", "seconds"):
         v = m[k]
         table.add_row(k, f"{v:.5g}" if isinstance(v, float) else str(v))
     console.print(table)
     out.mkdir(parents=True, exist_ok=True)
     if not failed:
         orbit.save(out / "orbit.npz")
+        orbit.save(cache_dir() / "orbits" / f"{orbit.hashes['key']}.npz")  # `analyze`, `design` find it
         _plots(model, orbit, out / "gait.png")
     write_json(out / "report.json", {"status": "failed" if failed else "ok", "reason": failed,
                                      "metrics": m, "provenance": provenance(

@@ -83,6 +83,7 @@ class GaitSolution:
     stages: list[dict]
     nlp_values: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)  # the NLP optimum by name
     heading_torque: float = 0.0  # free gait: torque offset that closes the refined orbit's heading [N m]
+    fixed_point_residual: float = 0.0  # ‖r‖∞ of the refined orbit's periodicity, impacts and guards
 
 
 # canonical axes of the initial guess's angles: hip flexion, knee flexion, hip roll
@@ -541,7 +542,7 @@ def solve_gait(model: RobotModel, spec: GaitSpec, *, log: Callable[[str], None] 
                           spec.proximal_weight)
     return GaitSolution(result, stages_log[-1]["status"], sum(s["iterations"] for s in stages_log),
                         time.perf_counter() - t_start, max(viol, resid), spec.objective, stages_log,
-                        tr.values(np.array(sol["x"]).ravel()), heading_torque)
+                        tr.values(np.array(sol["x"]).ravel()), heading_torque, resid)
 
 
 def goal_of(spec: GaitSpec, n_steps: int) -> np.ndarray:
@@ -677,7 +678,8 @@ def to_orbit(model: RobotModel, sol: GaitSolution, hashes: dict[str, str] | None
     orbit.metrics = gait_metrics(model, orbit) | {
         "solver_status": sol.solver_status, "solver_iterations": sol.solver_iterations,
         "seconds": sol.seconds, "constraint_violation": sol.constraint_violation,
-        "heading_torque": sol.heading_torque, "objective": sol.objective, "stages": sol.stages}
+        "heading_torque": sol.heading_torque, "fixed_point_residual": sol.fixed_point_residual,
+        "objective": sol.objective, "stages": sol.stages}
     return orbit
 
 
