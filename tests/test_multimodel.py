@@ -135,7 +135,7 @@ def test_matched_channels_and_rounds(planar_plant, study):
     calls = []
     res, log = design_h2_rounds(plant, np.zeros(8), rounds=2, max_iter=2, w=0.5,
                                 update=lambda x: calls.append(x.copy()) or {"k": len(calls)})
-    assert len(log) == len(calls) == 3 and res.status == "converged"
+    assert len(log) == len(calls) == 3 and res.ok
     assert len(res.iterations) <= 4 and np.allclose(calls[-1], res.xi)
 
 

@@ -55,16 +55,24 @@ class IterationRecord:
     retries: int = 0  # re-solves with w/10 before a fraction of the step helped
 
 
+SUCCESS = ("converged", "max_iterations")
+
+
 @dataclass
 class DesignResult:
     kind: str  # "exp" or "h2"
-    status: str  # "converged" or "not_converged"
+    status: str  # "converged", "max_iterations" (H2: stopped at the cap, the design is valid) or "not_converged"
     reason: str
     initial: Evaluation
     final: Evaluation
     xi: np.ndarray
     iterations: list[IterationRecord] = field(default_factory=list)
     step_mode: str = ""
+
+    @property
+    def ok(self) -> bool:
+        """A usable design: converged, or an H2 design stopped at its iteration cap."""
+        return self.status in SUCCESS
 
     def to_dict(self) -> dict:
         return {"kind": self.kind, "status": self.status, "reason": self.reason,
@@ -241,7 +249,7 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
                             f"stable (ρ = {initial.spectral_radius:.4f})", initial, initial, xi)
     solver = solver or H2StepSolver(lin.n, lin.p, lin.B.shape[1], lin.C.shape[0], w=w)
     records = list(history or [])
-    status, reason = "converged", f"{max_iter} iterations done"
+    status, reason = "max_iterations", f"maximum iterations ({max_iter}) reached"
     w_now = records[-1].w if records and records[-1].w > 0 else w
     while len(records) < max_iter:
         if w_now < W_FLOOR * w:
@@ -249,7 +257,7 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
             status = "converged" if records else "not_converged"
             break
         if target_h2 is not None and h2_norm(lin.A, lin.B, lin.C) <= target_h2:
-            reason = "H2 target met"
+            status, reason = "converged", "H2 target met"
             break
         t0 = time.perf_counter()
         h_before = h2_norm(lin.A, lin.B, lin.C)
@@ -272,14 +280,13 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
                 status, reason = "not_converged", trial.reason
                 break
             reason = "no fraction of the H2 step decreases the real H2 norm; kept the last design"
-            if not records:
-                status = "not_converged"
+            status = "converged" if records else "not_converged"
             break
         xi, lin = trial.xi, trial.lin
         rec = _accept(records, trial, t0, on_iteration)
         w_now = _next_w(trial.w, trial.scale, w)
         if h_before - rec.h2_norm < rel_tol * h_before:
-            reason = "H2 norm stagnated"
+            status, reason = "converged", "H2 norm stagnated"
             break
     if target_h2 is not None and h2_norm(lin.A, lin.B, lin.C) > target_h2:
         status = "not_converged"
@@ -303,7 +310,7 @@ def design_h2_rounds(plant: Plant, xi0: np.ndarray, *, rounds: int, update: Call
         before = len(records)
         res = design_h2(plant, xi, max_iter=before + max_iter, history=records, **kw)
         records, xi = res.iterations, res.xi
-        if res.status != "converged" or len(records) == before:
+        if not res.ok or len(records) == before:
             break
     log.append(update(xi))
     return res, log

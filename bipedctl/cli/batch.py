@@ -10,6 +10,7 @@ from typing import Annotated
 
 import typer
 
+from bipedctl.bmi.iterate import SUCCESS
 from bipedctl.cli.common import console, handles_bad_input, write_json, write_page
 from bipedctl.cli.design import run_design
 from bipedctl.config.errors import ConfigError
@@ -32,7 +33,7 @@ def batch(studies: Annotated[list[Path], typer.Argument(help="Study YAML files."
     rows = []
     for path, name in zip(studies, names, strict=True):
         for kind in ("exp", "h2") if h2 else ("exp",):
-            if kind == "h2" and rows[-1]["status"] != "converged":
+            if kind == "h2" and rows[-1]["status"] not in SUCCESS:
                 break
             folder = out / f"{name}-{kind}"
             console.rule(f"{name}: design {kind}")
@@ -56,5 +57,5 @@ def batch(studies: Annotated[list[Path], typer.Argument(help="Study YAML files."
         h2 = "—" if r["h2_norm"] is None else f"{r['h2_norm']:.4g}"  # null: not finite (unstable)
         console.print(f"{r['study']:<32} {r['kind']:<4} {r['status']:<14} ρ {r['initial_spectral_radius']:.4g} → "
                       f"{r['spectral_radius']:.4g}  H2 {h2}  {r['seconds']:.0f} s", highlight=False)
-    if any(r["status"] != "converged" for r in rows):
+    if any(r["status"] not in SUCCESS for r in rows):
         raise typer.Exit(1)

@@ -218,7 +218,7 @@ def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, override
                               "provenance": provenance(st.hashes())}
     write_json(out / "report.json", report)
     write_page(out)
-    if res.status != "converged":
+    if not res.ok:
         raise typer.Exit(1)
 
 
