@@ -49,3 +49,35 @@ def test_the_orbit_is_refined_for_high_gains(tmp_path, cache):
     x = orbit.x_star
     assert np.abs(plant.stride(x, st.layout.xi0) - x).max() < 1e-8
     assert np.isfinite(plant(st.layout.xi0).A).all()
+
+
+def test_default_gains_follow_the_robot_and_human_gains_on_a_small_robot_exit_2(tmp_path, cache, orbit):
+    """A controller without kp/kd gets the human 200 / 30 in the robot's m g L and √(L/g); the
+    human gains written out on a 1/4-size robot are refused before any design (exit 2)."""
+    import dataclasses
+
+    from test_scale import S, _scaled_files
+    from typer.testing import CliRunner
+
+    from bipedctl.cli.main import app
+    from bipedctl.cli.study import Study
+    from bipedctl.gait import orbit_key
+
+    _scaled_files(tmp_path, "biped2d", "biped2d-0.6", "biped2d")
+    n, time = orbit.nodes.shape[0] // 2, S**0.5  # the planar orbit in the small robot's units
+    nodes = orbit.nodes.copy()
+    nodes[n:] /= time
+    key = orbit_key(tmp_path / "robot.yaml", tmp_path / "gait.yaml")
+    dataclasses.replace(orbit, nodes=nodes, T=orbit.T * time, alpha=orbit.alpha * S**4,
+                        hashes={"key": key}).save(tmp_path / "orbit.npz")
+    study = yaml.safe_load((tmp_path / "study.yaml").read_text()) | {"orbit": "orbit.npz"}
+    (tmp_path / "study.yaml").write_text(yaml.safe_dump(study))
+    ctrl = yaml.safe_load((tmp_path / "controller.yaml").read_text())
+    del ctrl["kp"], ctrl["kd"]
+    (tmp_path / "controller.yaml").write_text(yaml.safe_dump(ctrl))
+    lay = Study.open(tmp_path / "study.yaml").layout
+    assert lay.spec.kp == pytest.approx(200 * S**4) and lay.spec.kd == pytest.approx(30 * S**4.5)
+    (tmp_path / "controller.yaml").write_text(yaml.safe_dump(ctrl | {"kp": 150.0, "kd": 20.0}))
+    res = CliRunner().invoke(app, ["analyze", str(tmp_path / "study.yaml"), "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2 and "lower the gains" in res.output and "Traceback" not in res.output, res.output
+    assert not (tmp_path / "o").exists()

@@ -9,6 +9,7 @@ import numpy as np
 import typer
 
 from bipedctl.cli.common import console
+from bipedctl.config.errors import ConfigError
 from bipedctl.config.loader import spec_hash
 from bipedctl.config.study import StudySpec, load_study
 from bipedctl.control.layout import ControllerLayout, load_controller
@@ -20,6 +21,7 @@ from bipedctl.model.robot import RobotModel
 from bipedctl.poincare import PoincarePlant
 
 RK4_REACH = 2.0  # the largest |hλ| a refinement aims at (RK4's real-axis limit is 2.785)
+MAX_REFINE = 8  # beyond, the gains are out of the robot's scale (and Newton on the grid too slow)
 
 
 @dataclass
@@ -53,6 +55,12 @@ class Study:
         if check["ok"]:
             return orbit
         factor = int(np.ceil(check["fastest"] / RK4_REACH))
+        if factor > MAX_REFINE:  # gains far beyond the robot's scale: a typo or human-size gains
+            kp, kd = self.layout.spec.kp, self.layout.spec.kd
+            raise ConfigError(str(self.paths.get("controller", "controller")), "kp",
+                              f"kp {kp:g} / kd {kd:g} make a closed-loop mode {check['fastest']:.3g}× faster "
+                              f"than one RK4 step of the orbit can follow; the grid would need {factor}× "
+                              f"more steps (at most {MAX_REFINE}×): lower the gains for this robot")
         if log:
             log(f"the gains' fastest mode needs |hλ| = {check['fastest']:.3g} (RK4 amplifies it "
                 f"{check['amplification']:.3g}×): refining the orbit {factor}× finer")

@@ -56,6 +56,8 @@ class SubsystemController(Strict):
 
 class ControllerSpec(Strict):
     family: Literal["output_pd", "state_feedback"] = "output_pd"
-    kp: PositiveFloat = 200.0  # output_pd: the PD gains; state_feedback: the initial K_i1
-    kd: PositiveFloat = 30.0
+    # output_pd: the PD gains; state_feedback: the initial K_i1. None: the shipped human biped's
+    # 200 N m/rad and 30 N m s/rad in the robot's m g L and √(L/g) (bipedctl.model.legs.RobotScale)
+    kp: PositiveFloat | None = None
+    kd: PositiveFloat | None = None
     subsystems: dict[str, SubsystemController] = Field(min_length=1)

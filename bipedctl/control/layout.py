@@ -21,11 +21,23 @@ from bipedctl.config.controller import FAMILY_KINDS, ControllerSpec
 from bipedctl.config.errors import ConfigError
 from bipedctl.config.loader import load_spec
 from bipedctl.config.robot import Subsystem, partition_errors
+from bipedctl.model.legs import RobotScale
 from bipedctl.model.robot import STANCES, RobotModel
 
 
 def load_controller(path: str | Path) -> ControllerSpec:
     return load_spec(ControllerSpec, path)
+
+
+DEFAULT_GAINS = (200.0, 30.0)  # kp [N m/rad], kd [N m s/rad] of the shipped human biped
+
+
+def resolved_gains(model: RobotModel, spec: ControllerSpec) -> ControllerSpec:
+    """``spec`` with kp, kd left open filled in: the human defaults in the robot's units."""
+    scale = RobotScale.of(model.spec)
+    torque = scale.ratio("mgL")
+    fill = {"kp": DEFAULT_GAINS[0] * torque, "kd": DEFAULT_GAINS[1] * torque * scale.ratio("t")}
+    return spec.model_copy(update={k: v for k, v in fill.items() if getattr(spec, k) is None})
 
 
 @dataclass(frozen=True)
@@ -114,6 +126,7 @@ class ControllerLayout:
 
     @classmethod
     def build(cls, model: RobotModel, spec: ControllerSpec, file: str = "controller") -> ControllerLayout:
+        spec = resolved_gains(model, spec)
         subsystems = _resolve(model, spec, file)
         kinds = FAMILY_KINDS[spec.family]
         blocks, values, off = [], [], 0

@@ -14,38 +14,31 @@ from dataclasses import dataclass
 import numpy as np
 
 from bipedctl.config.gait import GaitSpec
-from bipedctl.model.legs import leg
+from bipedctl.model.legs import HUMAN_LEG, RobotScale
 from bipedctl.model.robot import RobotModel
 
 # The optimizer's former constants for the shipped human leg (L = 0.9275 m, g = 9.81), in the
 # robot's units, so that the shipped gaits solve to the same orbits: 0.2–2 s steps, the swing
 # foot 2 mm up, θ̇ ≥ 0.05 rad/s.
-_HUMAN_L, _HUMAN_MGL = 0.9275, 75.0 * 9.81 * 0.9275  # leg length [m] and m g L [N m]
-_HUMAN_TIME = (_HUMAN_L / 9.81) ** 0.5
+_HUMAN_TIME = (HUMAN_LEG / 9.81) ** 0.5
 STEP_TIME = (0.2 / _HUMAN_TIME, 2.0 / _HUMAN_TIME)  # step duration bounds in √(L/g): 0.65–6.5
-FOOT_ABOVE = 0.002 / _HUMAN_L  # the swing foot's least height between lift-off and touchdown, in L
+FOOT_ABOVE = 0.002 / HUMAN_LEG  # the swing foot's least height between lift-off and touchdown, in L
 THETA_RATE = 0.05 * _HUMAN_TIME  # the least θ̇, in √(g/L): 0.0154
 MAX_FROUDE = 1.0  # v²/(g L): beyond it the stance leg would have to pull (walking, not running)
 MAX_STEP = 1.8  # step length in L (the initial guess opens the legs to at most 2·arcsin 0.9)
 # gait-spec defaults: (the shipped human's value, its unit) for a robot of its own size
 DEFAULTS = {"torque_limit": (250.0, "mgL"), "clearance": (0.04, "L"),
-            "liftoff_velocity": (0.02, "v"), "landing_velocity": (0.02, "v")}
+            "liftoff_velocity": (0.02, "v"), "landing_velocity": (0.02, "v")}  # unit: RobotScale.ratio
 
 
 @dataclass(frozen=True)
-class GaitScale:
-    leg_length: float  # L [m]
-    gravity: float  # g [m/s²]
-    weight: float  # m g [N]
+class GaitScale(RobotScale):
+    """The robot's units (:class:`bipedctl.model.legs.RobotScale`) as the gait optimizer uses them."""
 
     @classmethod
     def of(cls, model: RobotModel) -> GaitScale:
-        g = model.spec.gravity
-        return cls(leg(model.spec, "right").length, g, model.total_mass * g)
-
-    @property
-    def time(self) -> float:  # √(L/g) [s]
-        return float(np.sqrt(self.leg_length / self.gravity))
+        base = RobotScale.of(model.spec)
+        return cls(base.leg_length, base.gravity, base.weight)
 
     @property
     def step_time_bounds(self) -> tuple[float, float]:
@@ -53,9 +46,7 @@ class GaitScale:
 
     def resolved(self, spec: GaitSpec) -> GaitSpec:
         """``spec`` with every default left open (None) filled in this robot's units."""
-        unit = {"L": self.leg_length / _HUMAN_L, "mgL": self.weight * self.leg_length / _HUMAN_MGL,
-                "v": float(np.sqrt(self.gravity * self.leg_length / (9.81 * _HUMAN_L)))}
-        fill = {k: value * unit[u] for k, (value, u) in DEFAULTS.items() if getattr(spec, k) is None}
+        fill = {k: value * self.ratio(u) for k, (value, u) in DEFAULTS.items() if getattr(spec, k) is None}
         return spec.model_copy(update=fill)
 
 

@@ -129,3 +129,29 @@ def default_subsystems(spec: RobotSpec) -> dict[str, dict[str, list[str]]]:
     second = [c for c in spec.coordinates if c in left]
     return {f"{side}_leg": {"coordinates": coords, "actuators": [c for c in coords if c in actuated]}
             for side, coords in (("right", first), ("left", second))}
+
+
+HUMAN_LEG, HUMAN_MGL = 0.9275, 75.0 * 9.81 * 0.9275  # the shipped biped's leg [m] and m g L [N m]
+
+
+@dataclass(frozen=True)
+class RobotScale:
+    """The robot's own units: leg length L, weight m g, time √(L/g). ``ratio(unit)`` is the
+    factor that carries a value of the shipped human biped to this robot ("L": a length,
+    "mgL": a torque, "t": a time, "v": a speed), so that defaults keep their dimensionless size."""
+
+    leg_length: float
+    gravity: float
+    weight: float
+
+    @classmethod
+    def of(cls, spec: RobotSpec) -> RobotScale:
+        return cls(leg(spec, "right").length, spec.gravity, sum(lk.mass for lk in spec.links) * spec.gravity)
+
+    @property
+    def time(self) -> float:
+        return float(np.sqrt(self.leg_length / self.gravity))
+
+    def ratio(self, unit: str) -> float:
+        length, time = self.leg_length / HUMAN_LEG, self.time / float(np.sqrt(HUMAN_LEG / 9.81))
+        return {"L": length, "mgL": self.weight * self.leg_length / HUMAN_MGL, "t": time, "v": length / time}[unit]
