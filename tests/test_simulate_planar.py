@@ -147,3 +147,19 @@ def test_a_stalled_step_is_a_fall_with_its_reason(study, orbit, designed):
     assert r.fell and r.steps == 0 and "integrator stalled" in r.reason
     sim.max_evaluations = 200_000
     assert not sim.run(steps=3).fell
+
+
+def test_decay_rate_ignores_the_error_floor():
+    """ρ^k down to a 1e-4 floor, as a converged rigid walk does: the fit recovers ρ; a walk
+    that does not converge keeps its whole record."""
+    from bipedctl.sim.rigid import SimulationResult
+
+    def result(d):
+        return SimulationResult(len(d), False, "completed", np.zeros((len(d), 2)), np.asarray(d), np.zeros(len(d)))
+
+    k = np.arange(50)
+    floored = np.maximum(0.01 * 0.6**k, 1e-4) * (1 + 0.1 * np.sin(k))
+    assert result(floored).decay_rate(skip=0) == pytest.approx(0.6, abs=0.02)
+    naive = np.exp(np.polyfit(k, np.log(floored), 1)[0])
+    assert naive > 0.85  # what the old fit over the flat tail reported
+    assert result(0.01 * 1.05**k).decay_rate(skip=0) == pytest.approx(1.05, rel=1e-9)

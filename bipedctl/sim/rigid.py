@@ -43,11 +43,22 @@ class SimulationResult:
         return np.vstack([self.base_translations[k], self.states[k][:n]])
 
     def decay_rate(self, skip: int = 1) -> float:
-        """Per-stride contraction fitted to log ‖x_k − x*‖ (nan if too few samples)."""
+        """Per-stride contraction fitted to log ‖x_k − x*‖ over the strides before the walk
+        reaches its error floor (nan if fewer than 3). A converged walk settles where the
+        simulator's own cycle sits, ~1e-4 from the map's x* (the RK4 grid): fitting the flat
+        tail too would bias the rate towards 1. The floor is the median of the last quarter
+        when that is under 10% of the first distance (else there is none), and the fit keeps
+        the strides above 3× the floor."""
         d = self.distances[skip:]
         d = d[d > 1e-10]
         if len(d) < 3:
             return float("nan")
+        tail = float(np.median(d[-max(3, len(d) // 4):]))
+        if tail < 0.1 * d[0]:
+            above = d > 3 * tail
+            d = d[: int(np.argmin(above)) if not above.all() else len(d)]
+            if len(d) < 3:
+                return float("nan")
         return float(np.exp(np.polyfit(np.arange(len(d)), np.log(d), 1)[0]))
 
 
