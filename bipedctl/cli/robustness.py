@@ -25,6 +25,7 @@ from bipedctl.config.robustness import Cell, RobustnessGrid, load_grid
 from bipedctl.gait import load_gait
 from bipedctl.gait.scales import GaitScale
 from bipedctl.model import build_model
+from bipedctl.model.robot import TORSO_ROLES
 from bipedctl.report.meta import provenance
 
 _OPEN: dict = {}  # per worker process: (study, controller) → (Study, orbit)
@@ -86,7 +87,7 @@ def summarize(cell: Cell, trials: list[dict]) -> dict:
            "mean_steps": float(np.mean([t["steps"] for t in trials])),
            "fall_reasons": dict(Counter(t["reason"] for t in trials if t["fell"])),
            "mean_com_velocity_deviation": float(np.nanmean([t["mean_com_velocity_deviation"] for t in trials]))}
-    for angle in ("torso_yaw", "torso_roll"):
+    for angle in (f"torso_{role}" for role, _ in TORSO_ROLES):
         vals = [t[f"mean_{angle}"] for t in trials if f"mean_{angle}" in t]
         out[f"mean_{angle}"] = float(np.mean(vals)) if vals else None
     out["seconds"] = float(sum(t.get("seconds", 0.0) for t in trials))  # CPU time of the cell's walks

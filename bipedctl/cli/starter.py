@@ -18,21 +18,22 @@ def _human() -> RobotSpec:
     return load_robot(config_path("robots", "biped3d"))
 
 
-def _reference() -> tuple[GaitScale, GaitSpec, ControllerSpec]:
-    human = GaitScale.of(build_model(_human()))
-    return (human, human.resolved(load_spec(GaitSpec, config_path("gaits", "biped3d-0.6-soft-landing"))),
+def _reference() -> tuple[RobotSpec, GaitScale, GaitSpec, ControllerSpec]:
+    spec = _human()
+    human = GaitScale.of(build_model(spec))
+    return (spec, human, human.resolved(load_spec(GaitSpec, config_path("gaits", "biped3d-0.6-soft-landing"))),
             load_spec(ControllerSpec, config_path("controllers", "biped3d")))
 
 
 def starter_files(spec: RobotSpec) -> dict[str, dict]:
     """{"gait": …, "controller": …, "study": …}: the shipped soft-landing gait and the default
     controller at the same Froude number, step length / L, torques / (m g L) and times / √(L/g)."""
-    ref, gait, ctrl = _reference()
+    human, ref, gait, ctrl = _reference()
     sc = GaitScale.of(build_model(spec))
     length, torque, time = sc.leg_length / ref.leg_length, (sc.weight * sc.leg_length) / (
         ref.weight * ref.leg_length), sc.time / ref.time
     speed = length / time  # the same Froude number v²/(g L)
-    hip, hip_ref = (abs(float(leg(s, "right").hip[0])) for s in (spec, _human()))
+    hip, hip_ref = (abs(float(leg(s, "right").hip[0])) for s in (spec, human))
     three_d = len(spec.base.translation) == 3
     g = {"robot": "robot.yaml", "speed": gait.speed * speed, "step_length": gait.length * length,
          "friction": gait.friction, "clearance": gait.clearance * length,

@@ -25,6 +25,7 @@ from bipedctl.model.kinematics import AXIS_INDEX, euler_zyx, link_poses
 
 STANCES = ("R", "L")
 FOOT_OF = {"R": "right", "L": "left"}
+TORSO_ROLES = (("yaw", "z"), ("roll", "y"))  # base rotations the reports follow, by world axis
 OTHER = {"R": "L", "L": "R"}
 
 
@@ -141,8 +142,9 @@ class RobotModel:
         return [g.name for g in self.spec.global_variables if g.angle == "yaw"]
 
     def torso_angles(self) -> dict[str, int]:
-        """{"torso_yaw": index in q, "torso_roll": …} for the base rotations the spec has."""
-        found = {"torso_yaw": self.base_rotation_about("z"), "torso_roll": self.base_rotation_about("y")}
+        """{"torso_<role>": index in q} for the base rotations the spec has, found by axis
+        (``TORSO_ROLES``: yaw about z, roll about y); the keys are the reports' field names."""
+        found = {f"torso_{role}": self.base_rotation_about(axis) for role, axis in TORSO_ROLES}
         return {k: v for k, v in found.items() if v is not None}
 
     def index(self, names: list[str]) -> list[int]:

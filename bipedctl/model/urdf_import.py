@@ -263,6 +263,6 @@ def _symmetrize(spec: dict, tol: float, notes: list[str]) -> None:
             lk["inertia"], lk["mass"] = (M @ avg[2] @ M).tolist(), float(avg[3])
         notes.append(f"links {r['name']!r} and {lft['name']!r} averaged as mirror images (they differed by "
                      f"{diff:.2g}, under {tol:.0%})")
-    spec["feet"]["left"]["point"] = (F @ np.array(spec["feet"]["right"]["point"])).tolist() \
-        if np.allclose(F @ np.array(spec["feet"]["right"]["point"]), spec["feet"]["left"]["point"],
-                       atol=tol * 0.1 + 1e-12) else spec["feet"]["left"]["point"]
+    image = F @ np.array(spec["feet"]["right"]["point"])  # a near-mirrored left foot is snapped to it
+    if np.allclose(image, spec["feet"]["left"]["point"], atol=tol * 0.1 + 1e-12):
+        spec["feet"]["left"]["point"] = image.tolist()

@@ -122,19 +122,18 @@ class StancePhase:
         self.projection = np.eye(2 * n) - np.outer(self.v_end, self.h_x) / (self.h_x @ self.v_end)
 
     # -- closed-loop feedback matrices -------------------------------------------------
-    def feedback(self, xi: np.ndarray) -> np.ndarray:
-        """U(ξ) at every stage: (N, 4, m, 2n)."""
+    def feedback(self, xi: np.ndarray, every: int = 1) -> np.ndarray:
+        """U(ξ) at the stages of every ``every``-th node: (N / every, 4, m, 2n)."""
         Kq, Kv = self.layout.gains(xi, self.stance)
-        return -(np.einsum("me,nsex->nsmx", Kq, self.E) + np.einsum("me,nsex->nsmx", Kv, self.Ed))
+        E, Ed = self.E[::every], self.Ed[::every]
+        return -(np.einsum("me,nsex->nsmx", Kq, E) + np.einsum("me,nsex->nsmx", Kv, Ed))
 
     def grid_check(self, xi: np.ndarray, every: int = 1) -> tuple[float, float]:
         """(max |R(hλ)| over the stable modes of every ``every``-th node's stage Jacobians
         F0 + G U(ξ), max |hλ|): beyond 1 the RK4 grid cannot follow the closed loop's
         fastest mode (high gains on a small inertia), and the map's A is that of the
         integrator, not of the robot."""
-        Kq, Kv = self.layout.gains(xi, self.stance)
-        E, Ed = self.E[::every], self.Ed[::every]
-        U = -(np.einsum("me,nsex->nsmx", Kq, E) + np.einsum("me,nsex->nsmx", Kv, Ed))
+        U = self.feedback(xi, every)
         J = self.F0[::every] + np.einsum("nsxm,nsmy->nsxy", self.G[::every], U)
         lam = np.linalg.eigvals(J.reshape(-1, *J.shape[2:])).ravel() * self.phase.h
         stable = lam[lam.real < 0]
