@@ -1,61 +1,100 @@
-"""``bipedctl batch``: the exponential design (and optionally H2 after it) of many studies,
-one folder each, and one summary; for CI and parameter sweeps."""
+"""``bipedctl batch``: a batch file of runs (gait, analyze, design, simulate, robustness),
+sweeps and dependencies, on a Dask cluster; or, as shorthand, ``design exp`` (and H2) of
+several studies."""
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.live import Live
+from rich.table import Table
 
-from bipedctl.bmi.iterate import SUCCESS
-from bipedctl.cli.common import console, handles_bad_input, write_json, write_page
-from bipedctl.cli.design import run_design
+from bipedctl.batch.engine import markdown, run_batch, summarize
+from bipedctl.batch.plan import Run, load_batch, plan
+from bipedctl.cli.common import console, handles_bad_input, is_terminal, write_atomic, write_json, write_page
+from bipedctl.config.batch import BatchSpec
 from bipedctl.config.errors import ConfigError
+from bipedctl.config.loader import read_yaml, validate
 from bipedctl.config.study import load_study
 
 
-@handles_bad_input
-def batch(studies: Annotated[list[Path], typer.Argument(help="Study YAML files.")],
-          out: Annotated[Path, typer.Option("--out")] = Path("out/batch"),
-          h2: Annotated[bool, typer.Option(help="Run the H2 design after each converged exp design.")] = False,
-          ) -> None:
-    """Run `design exp` (and `design h2` with --h2) on every study; DIR/summary.json lists
-    status, spectral radius and H2 norm per study. Exit 1 if any design did not converge."""
-    names = []
+def _shorthand(studies: list[Path], h2: bool) -> list[Run]:
+    """`batch STUDY...`: design exp of each study (and design h2 from it with --h2)."""
+    runs, names = [], []
     for path in studies:  # validate every input before any work: bad input writes nothing
         spec, _ = load_study(path)
         if spec.name in names:
             raise ConfigError(str(path), "name", f"two studies are named {spec.name!r}")
         names.append(spec.name)
-    rows = []
-    for path, name in zip(studies, names, strict=True):
-        for kind in ("exp", "h2") if h2 else ("exp",):
-            if kind == "h2" and rows[-1]["status"] not in SUCCESS:
-                break
-            folder = out / f"{name}-{kind}"
-            console.rule(f"{name}: design {kind}")
-            t0 = time.perf_counter()
-            start = out / f"{name}-exp" / "controller.yaml" if kind == "h2" else None
-            try:
-                run_design(kind, path, folder, start, {}, False)
-            except typer.Exit as stop:
-                if stop.exit_code not in (0, 1):
-                    raise
-            rep = json.loads((folder / "report.json").read_text())
-            rows.append({"study": name, "kind": kind, "status": rep["status"], "reason": rep["reason"],
-                         "iterations": len(rep["iterations"]),
-                         "initial_spectral_radius": rep["initial"]["spectral_radius"],
-                         "spectral_radius": rep["final"]["spectral_radius"],
-                         "h2_norm": rep["final"]["h2_norm"], "seconds": time.perf_counter() - t0,
-                         "folder": str(folder)})
-    write_json(out / "summary.json", {"designs": rows})
+        runs.append({"name": f"{spec.name}-exp", "command": "design exp", "study": str(path.resolve())})
+        if h2:
+            runs.append({"name": f"{spec.name}-h2", "command": "design h2", "study": str(path.resolve()),
+                         "from": f"{spec.name}-exp"})
+    return plan(validate(BatchSpec, {"runs": runs}, "batch"), Path.cwd(), "batch")
+
+
+def _is_batch_file(paths: list[Path]) -> bool:
+    return len(paths) == 1 and "runs" in read_yaml(paths[0])
+
+
+def _table(rows: dict[str, dict], runs: list[Run]) -> Table:
+    t = Table(title="batch")
+    for col in ("run", "command", "status", "s"):
+        t.add_column(col)
+    for r in runs:
+        rec = rows.get(r.name)
+        status = "running or queued" if rec is None else rec["status"] + (" (cached)" if rec.get("cached") else "")
+        t.add_row(r.name, r.command, status, f"{rec['seconds']:.0f}" if rec and rec.get("seconds") else "")
+    return t
+
+
+@handles_bad_input
+def batch(inputs: Annotated[list[Path], typer.Argument(help="A batch YAML file, or study YAML files.")],
+          out: Annotated[Path, typer.Option("--out")] = Path("out/batch"),
+          h2: Annotated[bool, typer.Option(help="Studies: the H2 design after each exp design.")] = False,
+          workers: Annotated[int | None, typer.Option(min=1, help="Local Dask workers (default 2).")] = None,
+          scheduler: Annotated[str | None, typer.Option(help="A running Dask scheduler, tcp://host:port.")] = None,
+          ) -> None:
+    """Run a batch: every run in DIR/<run>/, DIR/summary.json and summary.md. Runs are keyed
+    by their inputs' content: a re-run skips completed runs and a killed batch resumes.
+    Exit 1 when a run failed or an expectation did not hold; 2 for a bad batch file."""
+    if _is_batch_file(inputs):
+        runs = load_batch(inputs[0])
+        workers = workers or read_yaml(inputs[0]).get("workers") or 2
+    else:
+        runs = _shorthand(inputs, h2)
+        workers = workers or 2
+    from bipedctl.batch.engine import import_distributed
+
+    import_distributed()  # a missing extra is bad input: exit 2 before anything is written
+    console.print(f"batch: {len(runs)} runs on {scheduler or f'{workers} local workers'}; output in {out}")
+    rows: dict[str, dict] = {}
+    live = Live(_table(rows, runs), console=console, refresh_per_second=2) if is_terminal() else None
+
+    def on_record(rec: dict) -> None:
+        rows[rec["name"]] = rec
+        if live:
+            live.update(_table(rows, runs))
+        else:
+            tail = f": {rec['error']}" if rec.get("error") else ""
+            console.print(f"[{len(rows)}/{len(runs)}] {rec['name']}: {rec['status']}"
+                          f"{' (cached)' if rec.get('cached') else ''} {rec.get('seconds') or 0:.1f} s{tail}",
+                          highlight=False, soft_wrap=True)
+
+    t0 = time.perf_counter()
+    out.mkdir(parents=True, exist_ok=True)
+    if live:
+        with live:
+            records = run_batch(runs, out, workers, scheduler, on_record)
+    else:
+        records = run_batch(runs, out, workers, scheduler, on_record)
+    summary = summarize(runs, records, time.perf_counter() - t0)
+    write_json(out / "summary.json", summary)
+    write_atomic(out / "summary.md", markdown(summary))
     write_page(out)
-    for r in rows:
-        h2 = "—" if r["h2_norm"] is None else f"{r['h2_norm']:.4g}"  # null: not finite (unstable)
-        console.print(f"{r['study']:<32} {r['kind']:<4} {r['status']:<14} ρ {r['initial_spectral_radius']:.4g} → "
-                      f"{r['spectral_radius']:.4g}  H2 {h2}  {r['seconds']:.0f} s", highlight=False)
-    if any(r["status"] not in SUCCESS for r in rows):
+    console.print(markdown(summary), highlight=False, soft_wrap=True)
+    if not summary["ok"]:
         raise typer.Exit(1)

@@ -8,7 +8,6 @@ from __future__ import annotations
 import os
 import time
 from collections import Counter
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Annotated
 
@@ -26,6 +25,7 @@ from bipedctl.gait import load_gait
 from bipedctl.gait.scales import GaitScale
 from bipedctl.model import build_model
 from bipedctl.model.robot import TORSO_ROLES
+from bipedctl.parallel import completed
 from bipedctl.report.meta import provenance
 
 _OPEN: dict = {}  # per worker process: (study, controller) → (Study, orbit)
@@ -117,19 +117,15 @@ def run_matrix(study: Path | None, controllers: list[Path | None], grid: Robustn
     tasks = [(cell, label, ctrl, grid.seed + k) for cell in sorted(grid.cells, key=lambda c: cost[c.model])
              for label, ctrl in zip(labels, controllers, strict=True) for k in range(grid.trials)]
     results: dict[tuple[str, str], list[dict]] = {}
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = {pool.submit(cell_trial, study, ctrl, cell, grid.steps, grid.perturb, seed): (cell.name, label)
-                   for cell, label, ctrl, seed in tasks}
-        for done, fut in enumerate(as_completed(futures), 1):
-            key = futures[fut]
-            try:
-                trial = fut.result()
-            except Exception as exc:  # a crashed run is a failed trial, reported with its error
-                trial = {"seed": None, "fell": True, "reason": f"error: {type(exc).__name__}: {exc}"[:200],
-                         "steps": 0, "mean_com_velocity_deviation": float("nan")}
-            results.setdefault(key, []).append(trial)
-            if log:
-                log(done, len(tasks), key, trial)
+    args = [(study, ctrl, cell, grid.steps, grid.perturb, seed) for cell, _, ctrl, seed in tasks]
+    for done, (i, trial, exc) in enumerate(completed(cell_trial, args, workers), 1):
+        if exc is not None:  # a crashed run is a failed trial, reported with its error
+            trial = {"seed": None, "fell": True, "reason": f"error: {type(exc).__name__}: {exc}"[:200],
+                     "steps": 0, "mean_com_velocity_deviation": float("nan")}
+        key = (tasks[i][0].name, tasks[i][1])
+        results.setdefault(key, []).append(trial)
+        if log:
+            log(done, len(tasks), key, trial)
     return {cell.name: {label: summarize(cell, sorted(results[(cell.name, label)], key=lambda t: t["seed"] or 0))
                         for label in labels} for cell in grid.cells}
 

@@ -3,7 +3,6 @@ compliant (Hunt–Crossley + LuGre) ground, or in MuJoCo."""
 
 from __future__ import annotations
 
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Annotated
 
@@ -19,6 +18,7 @@ from bipedctl.config.errors import ConfigError
 from bipedctl.config.loader import load_spec
 from bipedctl.gait import load_gait
 from bipedctl.model.legs import leg
+from bipedctl.parallel import parallel_map
 from bipedctl.report.animation import stick_figure_gif
 from bipedctl.report.meta import provenance
 from bipedctl.sim import CompliantSimulator, RigidSimulator, SimulationResult
@@ -159,14 +159,14 @@ def simulate(study: StudyArg = None,
     if trials > 1:  # every controller under the same K seeds (initial state and disturbances)
         report["monte_carlo"] = {}
         for label, (path, _) in runs.items():
-            args = [(study, path, model, contact, steps, perturb, disturbance, seed + k) for k in range(trials)]
-            with ProcessPoolExecutor(max_workers=2) as pool:
-                mc = list(pool.map(_trial, args))
+            args = [((study, path, model, contact, steps, perturb, disturbance, seed + k),) for k in range(trials)]
+            mc = parallel_map(_trial, args, workers=2)
             mcs = report["monte_carlo"][label] = {"trials": mc} | monte_carlo_summary(mc)
             console.print(f"Monte Carlo ({label}): fall rate {mcs['fall_rate']:.2f}, {mcs['mean_steps']:.1f} "
                           f"steps on average over {trials} trials; COM-velocity deviation mean "
                           f"{mcs['mean_com_velocity_deviation']:.3e}, max {mcs['max_com_velocity_deviation']:.3e}")
     r = results["controller"]
+    report["fall_rate"] = report["monte_carlo"]["controller"]["fall_rate"] if trials > 1 else float(r.fell)
     np.savez(out / "trajectories.npz", samples=r.samples,
              **{f"t_{k}": t for k, t in enumerate(r.times)}, **{f"x_{k}": x for k, x in enumerate(r.states)})
     _plots(st, results, out, {label: design_name(path, st) for label, (path, _) in runs.items()})
