@@ -30,34 +30,42 @@ def stick_figure_frames(model: RobotModel, result: SimulationResult, fps: float 
 
 def stick_figure_gif(path: Path, model: RobotModel, result: SimulationResult, fps: float = 25.0,
                      seconds: float = 8.0) -> None:
+    """The first ``seconds`` of the walk as a GIF. The sagittal view follows the walker (its
+    abscissa is the forward distance from the base origin), so the axes are drawn once and
+    every frame only redraws the links on that background (blitting: 8 s took 45 s when the
+    whole figure was drawn twice per frame)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.animation import FuncAnimation, PillowWriter
+    from PIL import Image
 
     t, frames = stick_figure_frames(model, result, fps, seconds)
-    views = [("sagittal (y–z)", 1)] + ([("frontal (x–z)", 0)] if model.n_translation == 3 else [])
+    views = [("sagittal (y–z, from the base)", 1)] + ([("frontal (x–z)", 0)] if model.n_translation == 3 else [])
     fig, axes = plt.subplots(1, len(views), figsize=(4.5 * len(views), 4.2), squeeze=False)
     lines = []
     for ax, (title, h) in zip(axes[0], views, strict=True):
         ax.set_title(title)
         ax.set_aspect("equal")
         ax.axhline(0, color="0.5", lw=1)
-        ax.set_xlim(-0.8, 0.8)  # the sagittal window follows the walker (see draw)
+        ax.set_xlim(-0.8, 0.8)
         ax.set_ylim(-0.05, frames[:, 2].max() + 0.1)
-        segs = [ax.plot([], [], "o-", lw=2, ms=3)[0] for _ in range(frames.shape[2] // 2)]
-        lines.append((h, segs))
-    label = axes[0][0].text(0.02, 0.93, "", transform=axes[0][0].transAxes)
-
-    def draw(k):
-        centre = frames[k, 1, 0]  # the base origin's forward position
-        axes[0][0].set_xlim(centre - 0.8, centre + 0.8)
-        for h, segs in lines:
+        segs = [ax.plot([], [], "o-", lw=2, ms=3, animated=True)[0] for _ in range(frames.shape[2] // 2)]
+        lines.append((ax, h, segs))
+    label = axes[0][0].text(0.02, 0.93, "", transform=axes[0][0].transAxes, animated=True)
+    fig.canvas.draw()
+    background = fig.canvas.copy_from_bbox(fig.bbox)
+    images = []
+    for k in range(len(t)):
+        fig.canvas.restore_region(background)
+        for ax, h, segs in lines:
+            shift = frames[k, 1, 0] if h == 1 else 0.0  # the base origin's forward position
             for j, ln in enumerate(segs):
-                ln.set_data(frames[k, h, 2 * j: 2 * j + 2], frames[k, 2, 2 * j: 2 * j + 2])
+                ln.set_data(frames[k, h, 2 * j: 2 * j + 2] - shift, frames[k, 2, 2 * j: 2 * j + 2])
+                ax.draw_artist(ln)
         label.set_text(f"t = {t[k]:.2f} s")
-        return [ln for _, segs in lines for ln in segs] + [label]
-
-    FuncAnimation(fig, draw, frames=len(t)).save(str(path), writer=PillowWriter(fps=fps))
+        axes[0][0].draw_artist(label)
+        rgba = np.asarray(fig.canvas.buffer_rgba())
+        images.append(Image.fromarray(rgba[..., :3].copy()).quantize(colors=64))
     plt.close(fig)
+    images[0].save(path, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0)
