@@ -74,8 +74,8 @@ def plan(spec: BatchSpec, root: Path, file: str) -> list[Run]:
             runs_name = r.name + suffix
             if runs_name in runs:
                 raise ConfigError(file, f"{where}.name", f"the run name {runs_name!r} appears twice after expansion")
-            runs[runs_name] = _concrete(r, runs_name, up_suffix[0], own[1] | up_suffix[1], names, points, runs,
-                                        root, f"{file}: {where}")
+            runs[runs_name] = _concrete(r, runs_name, up_suffix[0], own[1] | up_suffix[1], names, runs,
+                                        root, spec.study, f"{file}: {where}")
     return list(runs.values())
 
 
@@ -128,8 +128,8 @@ def _swept_upstream(r: RunSpec, names: dict, points: dict, where: str) -> list[t
     return [(s, {}) for s, _ in points[swept.pop()]]
 
 
-def _concrete(r: RunSpec, name: str, up_suffix: str, point: dict, names: dict, points: dict,
-              done: dict[str, Run], root: Path, where: str) -> Run:
+def _concrete(r: RunSpec, name: str, up_suffix: str, point: dict, names: dict, done: dict[str, Run],
+              root: Path, default_study: str | None, where: str) -> Run:
     def resolve(ref: str | None, key: str):
         """A run name (base name of a swept run: the point's), else a file relative to the batch."""
         if ref is None:
@@ -159,8 +159,8 @@ def _concrete(r: RunSpec, name: str, up_suffix: str, point: dict, names: dict, p
     for k in OPTION_FILES:
         if k in options and not Path(options[k]).is_file():
             raise ConfigError(where, f"options.{k}", f"file not found: {r.options[k]}")
-    inputs = derived_inputs(root / r.study if r.study else config_path("studies", "biped3d-exp"),
-                            r.set | point, where)
+    study = r.study or default_study
+    inputs = derived_inputs(root / study if study else config_path("studies", "biped3d-exp"), r.set | point, where)
     key = _key(r.command, inputs, refs, options, [done[n].key for n in upstream_runs(refs)])
     return Run(name, r.command, key, inputs, refs, options, tuple(r.expect), point)
 

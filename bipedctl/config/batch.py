@@ -49,6 +49,7 @@ class RunSpec(Strict):
 
 
 class BatchSpec(Strict):
+    study: str | None = None  # the study of every run that names none (default: the shipped 3D one)
     runs: list[RunSpec] = Field(min_length=1)
     workers: int | None = Field(None, ge=1)  # default for --workers
 
