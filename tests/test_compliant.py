@@ -69,7 +69,7 @@ def test_stabilized_planar_design_walks_on_compliant_ground(study, orbit, robust
 def test_simulate_cli_compliant(cache, tmp_path, robust_design, study):
     import yaml
 
-    from bipedctl.cli.design import controller_yaml
+    from bipedctl.control.layout import controller_yaml
 
     ctrl = tmp_path / "controller.yaml"
     ctrl.write_text(controller_yaml(study.layout, robust_design.xi))

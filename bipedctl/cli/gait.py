@@ -13,6 +13,7 @@ from rich.table import Table
 from bipedctl.cli.common import console, handles_bad_input, is_terminal, write_json, write_page
 from bipedctl.config.loader import config_path, spec_hash
 from bipedctl.gait import cache_dir, load_gait
+from bipedctl.gait.optimize import node_signals
 from bipedctl.gait.service import GaitFailed, design_orbit
 from bipedctl.model import build_model, load_robot
 from bipedctl.report.meta import provenance
@@ -61,15 +62,9 @@ def gait(spec: Annotated[Path | None, typer.Argument(help="Gait YAML (default: 3
 
 def _plots(model, orbit, path: Path) -> None:
     ph = orbit.phase("R")
-    n, X = model.n, ph.nodes
-    u = np.array([np.array(ph.law(X[:n, k])).ravel() for k in range(ph.steps + 1)])
-    feet = [model["feet_R"](X[:n, k], X[n:, k]) for k in range(ph.steps + 1)]
-    height = np.array([float(f[1][2]) for f in feet])
-    F = []
-    for k in range(ph.steps + 1):
-        a = model["forward_dynamics_R"](X[:n, k], X[n:, k], u[k])
-        F.append(np.array(model["grf_R"](X[:n, k], X[n:, k], a)).ravel())
-    F = np.array(F)
+    X = ph.nodes
+    u, _, F = node_signals(model, orbit, "R")
+    height = np.array([float(model["feet_R"](X[:model.n, k], X[model.n:, k])[1][2]) for k in range(ph.steps + 1)])
     t = np.linspace(0, ph.T, ph.steps + 1)
-    gait_plots(path, ph.theta(), X[:n], model.coordinates, u, model.actuators, t, height,
+    gait_plots(path, ph.theta(), X[:model.n], model.coordinates, u, model.actuators, t, height,
                F[:, 2], np.hypot(F[:, 0], F[:, 1]) / F[:, 2])

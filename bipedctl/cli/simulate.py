@@ -23,6 +23,7 @@ from bipedctl.report.animation import stick_figure_gif
 from bipedctl.report.meta import provenance
 from bipedctl.sim import CompliantSimulator, RigidSimulator, SimulationResult
 from bipedctl.sim.mujoco_sim import MujocoMissing, MujocoSimulator, import_mujoco
+from bipedctl.sim.summary import monte_carlo_summary, walk_summary
 
 MODELS = ("rigid", "compliant", "mujoco")
 
@@ -90,34 +91,6 @@ def _trial(args) -> dict:
             "mean_com_velocity_deviation": float(r.com_velocity_deviation.mean())}
 
 
-def monte_carlo_summary(trials: list[dict]) -> dict:
-    """Fall rate, mean steps and the COM-velocity deviation over all trials (a fallen trial
-    counts with the strides it completed)."""
-    return {"fall_rate": float(np.mean([t["fell"] for t in trials])),
-            "mean_steps": float(np.mean([t["steps"] for t in trials])),
-            "mean_com_velocity_deviation": float(np.mean([t["mean_com_velocity_deviation"] for t in trials])),
-            "max_com_velocity_deviation": float(np.max([t["max_com_velocity_deviation"] for t in trials]))}
-
-
-def summary(st: Study, r: SimulationResult) -> dict:
-    out = {"steps_completed": r.steps, "fell": r.fell, "reason": r.reason,
-           "distance_per_stride": r.distances, "decay_rate": r.decay_rate(),
-           "com_velocity_deviation": {"per_stride": r.com_velocity_deviation,
-                                      "mean": float(r.com_velocity_deviation.mean()),
-                                      "max": float(r.com_velocity_deviation.max())}}
-    tail = r.samples[-10:]  # last 20 steps = last 10 strides
-    for angle, k in st.model.torso_angles().items():
-        vals = tail[:, k]
-        out[angle] = {"mean": float(vals.mean()), "max_abs": float(np.abs(vals).max())}
-    if "stride_change" in r.extras:  # compliant ground
-        change = r.extras["stride_change"]
-        d = change[change > 1e-12]
-        rate = float(np.exp(np.polyfit(np.arange(len(d)), np.log(d), 1)[0])) if len(d) >= 3 else float("nan")
-        out["contact"] = {"max_penetration_mm": 1e3 * r.extras["max_penetration"],
-                          "stride_change": change, "stride_change_decay_rate": rate}
-    return out
-
-
 @handles_bad_input
 def simulate(study: StudyArg = None,
              controller: Annotated[Path | None, typer.Option(help="Controller YAML (a design's).")] = None,
@@ -152,7 +125,7 @@ def simulate(study: StudyArg = None,
             r = s.run(x0, steps, d, keep_trajectories=True,
                       progress=lambda k, task=task: bar.update(task, completed=k))
             results[label] = r
-            report[label] = {"file": str(path) if path else "study default"} | summary(st, r)
+            report[label] = {"file": str(path) if path else "study default"} | walk_summary(st.model, r)
     for label, r in results.items():
         console.print(f"{label}: {r.reason} after {r.steps} steps; decay rate {r.decay_rate():.4f}; "
                       f"COM-velocity deviation mean {r.com_velocity_deviation.mean():.3e}")

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from bipedctl.config.controller import FAMILY_KINDS, ControllerSpec
 from bipedctl.config.errors import ConfigError
@@ -230,3 +231,19 @@ class ControllerLayout:
 
     def named(self, xi: np.ndarray) -> dict[str, float]:
         return dict(zip(self.names, map(float, xi), strict=True))
+
+
+def controller_yaml(layout: ControllerLayout, xi: np.ndarray) -> str:
+    """The designed controller, accepted as input by analyze, simulate and design."""
+    subs = {}
+    for name, sub in layout.spec.subsystems.items():
+        phases = {}
+        for b in layout.blocks:
+            if b.subsystem == name:
+                val = xi[b.offset: b.offset + b.shape[0] * b.shape[1]].reshape(b.shape)
+                phases.setdefault(b.phase, {})[b.kind] = val.tolist()
+        given = sub.model_dump(include={"coordinates", "actuators", "global_variables", "free"},
+                               exclude_none=True)
+        subs[name] = {**given, "free_phases": list(sub.free_phases), "phases": phases}
+    return yaml.safe_dump({"family": layout.spec.family, "kp": layout.spec.kp,
+                           "kd": layout.spec.kd, "subsystems": subs}, sort_keys=False)

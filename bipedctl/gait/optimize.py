@@ -683,6 +683,19 @@ def to_orbit(model: RobotModel, sol: GaitSolution, hashes: dict[str, str] | None
     return orbit
 
 
+def node_signals(model: RobotModel, orbit: Orbit, stance: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """u (nodes, actuators), q̈ (nodes, n) and the ground reaction force (nodes, 3) at the
+    nodes of one stance phase of the orbit."""
+    ph, n = orbit.phase(stance), model.n
+    X = ph.nodes
+    u = np.array([np.array(ph.law(X[:n, k])).ravel() for k in range(ph.steps + 1)])
+    qdd = np.array([np.array(model[f"forward_dynamics_{stance}"](X[:n, k], X[n:, k], u[k])).ravel()
+                    for k in range(ph.steps + 1)])
+    F = np.array([np.array(model[f"grf_{stance}"](X[:n, k], X[n:, k], qdd[k])).ravel()
+                  for k in range(ph.steps + 1)])
+    return u, qdd, F
+
+
 def gait_metrics(model: RobotModel, orbit: Orbit) -> dict:
     """Step length, period, speed, CMT, peak torque, normal force and friction ratio at
     the nodes of both steps (per step as well for a free gait)."""
@@ -692,11 +705,7 @@ def gait_metrics(model: RobotModel, orbit: Orbit) -> dict:
     for s in ("R", "L"):
         ph = orbit.phase(s)
         X = ph.nodes
-        u = np.array([np.array(ph.law(X[:n, k])).ravel() for k in range(ph.steps + 1)])
-        qdd = [np.array(model[f"forward_dynamics_{s}"](X[:n, k], X[n:, k], u[k])).ravel()
-               for k in range(ph.steps + 1)]
-        F = np.array([np.array(model[f"grf_{s}"](X[:n, k], X[n:, k], qdd[k])).ravel()
-                      for k in range(ph.steps + 1)])
+        u, _, F = node_signals(model, orbit, s)
         power = np.abs(u * X[n:][act].T).sum(axis=1)
         feet = model[f"feet_{s}"](X[:n, -1], X[n:, -1])
         per[s] = {"step_length": float(np.array(feet[1 if s == "R" else 0])[1, 0]), "step_duration": ph.T,
