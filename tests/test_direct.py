@@ -126,3 +126,53 @@ def test_bad_method_is_a_config_error(tmp_path):
     res = CliRunner().invoke(app, ["design", "exp", "--method", "newton", "--out", str(out)])
     assert res.exit_code == 2 and "--method" in res.output and "Traceback" not in res.output
     assert not out.exists()
+
+
+# -- the H2 step on its reduced form (bmi/nonsmooth.py ReducedH2Step) --
+
+@pytest.mark.parametrize("seed", range(4))
+def test_reduced_h2_step_is_the_cholesky_step_with_an_exact_bound(seed):
+    """At the paper's w = 0.1, where the Cholesky NLP solves, both reach the same step
+    objective w µ + ‖Δξ‖²; the reduced step's µ is the Lyapunov H2² of (Â, B̂, C) itself, and
+    its gradient vanishes at the step."""
+    from bipedctl.bmi.nonsmooth import ReducedH2Step
+    from bipedctl.bmi.steps import H2StepSolver
+
+    n, p = (8, 20) if seed % 2 else (17, 78)
+    lin = MatrixPlant.random(n, p, rho=0.8, seed=seed)(np.zeros(p))
+    chol = H2StepSolver(n, p, lin.B.shape[1], lin.C.shape[0], w=0.1).solve(lin)
+    solver = ReducedH2Step(w=0.1)
+    red = solver.solve(lin)
+    assert chol.solver_success and red.solver_success, (chol.solver_status, red.solver_status)
+    assert red.objective <= chol.objective * (1 + 1e-6)
+    assert red.objective == pytest.approx(chol.objective, rel=1e-4)
+    true = h2_norm(lin.A_hat(red.dxi), lin.B_hat(red.dxi), lin.C) ** 2
+    assert red.mu == pytest.approx(true, rel=1e-9)
+    # the returned P is the Gramian: P − ÂPÂᵀ − B̂B̂ᵀ = 0
+    A, B = lin.A_hat(red.dxi), lin.B_hat(red.dxi)
+    assert np.abs(red.W - A @ red.W @ A.T - B @ B.T).max() < 1e-9 * np.abs(red.W).max()
+    assert solver.last_gradient <= 1e-6 * max(1.0, red.objective)
+
+
+def test_reduced_h2_step_stops_short_of_the_stability_boundary():
+    """At w = 1 on n = 17 the unconstrained step runs to ρ(Â) → 1 with µ finite (the marginal
+    mode leaves C's view); the reduced step stops halfway from ρ(A) to 1 (or at max_rho)."""
+    from bipedctl.bmi.nonsmooth import ReducedH2Step
+
+    lin = MatrixPlant.random(17, 78, rho=0.8, seed=0)(np.zeros(78))
+    rho0 = spectral_radius(lin.A)
+    step = ReducedH2Step(w=1.0, max_rho=0.9).solve(lin)
+    assert step.rho_hat < max(0.9, 0.5 * (1 + rho0))
+    assert step.mu < h2_norm(lin.A, lin.B, lin.C) ** 2
+
+
+def test_planar_h2_design_with_the_reduced_step(planar_plant, planar_design):
+    from bipedctl.bmi import design_h2
+    from bipedctl.bmi.nonsmooth import ReducedH2Step
+
+    start = planar_design(1.0, 10)
+    res = design_h2(planar_plant, start.xi, w=0.1, max_iter=3, max_rho=0.9, solver=ReducedH2Step(w=0.1, max_rho=0.9))
+    assert res.ok and res.final.h2_norm < 0.6 * res.initial.h2_norm
+    assert res.final.spectral_radius < max(0.9, res.initial.spectral_radius)
+    for rec in res.iterations:  # µ of each step is the linearized model's H2², not a loose bound
+        assert np.isfinite(rec.mu) and rec.mu > 0

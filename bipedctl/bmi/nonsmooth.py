@@ -18,8 +18,9 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from scipy.linalg import solve_discrete_lyapunov
 
-from bipedctl.bmi.direct import radius_gradient, weak_wolfe
+from bipedctl.bmi.direct import bfgs, h2_squared_gradient, radius_gradient, weak_wolfe
 from bipedctl.bmi.linear import Linearization, spectral_radius
 from bipedctl.bmi.steps import StepResult
 
@@ -72,3 +73,57 @@ class NonsmoothExpStep:
         no_certificate = np.full((lin.n, lin.n), np.nan)  # this step finds Δξ without a W
         return StepResult(x, 1 - rho_hat**2, float(x @ x), no_certificate, f"BFGS {status}", status == "converged", it,
                           time.perf_counter() - t0, rho_hat, float(fx))
+
+
+class ReducedH2Step:
+    """Drop-in for :class:`H2StepSolver` in :func:`design_h2`: the H2 step (32)-(36) on its
+    reduced form. For a fixed Δξ with Â(Δξ) Schur stable the LMIs' best bound is attained at
+    the Lyapunov solution P = ÂPÂᵀ + B̂B̂ᵀ, with µ = tr(CPCᵀ) = ‖T(Â, B̂, C)‖²_H2, so the
+    step is
+
+        min_Δξ  w µ(Δξ) + ‖Δξ‖²,
+
+    a smooth function of Δξ alone (exact gradient by the Lyapunov adjoint), minimized by
+    BFGS with the weak-Wolfe search (an unstable trial is "too far"). µ is the true H2² of
+    the linearized model, not a bound that Ipopt may leave loose at its iteration cap, and
+    the step is solved when the gradient vanishes (issue: every H2 step of the 3D studies
+    ended at Ipopt's cap)."""
+
+    def __init__(self, w: float = 0.1, max_iter: int = 500, gtol: float = 1e-6, max_rho: float = 1.0) -> None:
+        self.w, self.max_iter, self.gtol, self.max_rho = w, max_iter, gtol, max_rho
+        self.last_gradient = float("nan")
+
+    def solve(self, lin: Linearization, dxi0: np.ndarray | None = None, w: float | None = None) -> StepResult:
+        w = self.w if w is None else w
+        t0 = time.perf_counter()
+        x0 = np.zeros(lin.p) if dxi0 is None else np.asarray(dxi0, dtype=float)
+        rho0 = spectral_radius(lin.A_hat(x0))
+        if rho0 >= 1:
+            raise ValueError("the H2 step starts from an exponentially stable design (ρ(A) < 1)")
+        # where the marginal mode is (nearly) unobservable or unreachable, µ stays finite as
+        # ρ(Â) → 1 and the step runs to the boundary (3 of 4 random n = 17 steps at w = 1);
+        # the step stops halfway from ρ(A) to 1 at most, and design_h2 scales it back to the
+        # margin it keeps
+        cap = max(self.max_rho, 0.5 * (1 + rho0))
+
+        def f(z):  # the Cholesky step's objective w µ + η, in the same units
+            after = _after(lin, z)
+            if spectral_radius(after.A) >= cap:
+                return np.inf, np.zeros_like(z)
+            mu, g = h2_squared_gradient(after)
+            return w * mu + z @ z, w * g + 2 * z
+
+        x, fx, status, it = bfgs(f, x0, max_iter=self.max_iter, tol=1e-14)
+        grad = f(x)[1]
+        self.last_gradient = float(np.linalg.norm(grad))
+        solved = bool(self.last_gradient <= self.gtol * max(1.0, abs(fx)))
+        after = _after(lin, x)
+        P = solve_discrete_lyapunov(after.A, after.B @ after.B.T)
+        mu = float(np.trace(after.C @ P @ after.C.T))
+        return StepResult(x, mu, float(x @ x), P, f"BFGS {status}" + ("" if solved else " (gradient not zero)"),
+                          solved, it, time.perf_counter() - t0, spectral_radius(after.A), w * mu + float(x @ x))
+
+
+def _after(lin: Linearization, dxi: np.ndarray) -> Linearization:
+    """The linearized model after the step: Â, B̂ with the same sensitivities and C."""
+    return Linearization(lin.A_hat(dxi), lin.B_hat(dxi), lin.C, lin.dA, lin.dB)

@@ -10,7 +10,6 @@ from typing import Annotated
 
 import numpy as np
 import typer
-import yaml
 
 from bipedctl.bmi.certify import certify_exp, certify_h2
 from bipedctl.bmi.direct import design_direct
@@ -22,33 +21,17 @@ from bipedctl.bmi.iterate import (
     design_h2_rounds,
 )
 from bipedctl.bmi.linear import h2_norm, spectral_radius
-from bipedctl.bmi.nonsmooth import NonsmoothExpStep
+from bipedctl.bmi.nonsmooth import NonsmoothExpStep, ReducedH2Step
 from bipedctl.cli.analyze import OutOpt, StudyArg, eigen_table
 from bipedctl.cli.common import console, handles_bad_input, write_atomic, write_json, write_page
 from bipedctl.cli.study import Study
 from bipedctl.config.errors import ConfigError
-from bipedctl.control.layout import ControllerLayout
+from bipedctl.control.layout import controller_yaml
 from bipedctl.poincare.measured import MatchedChannels, touchdown_mismatch
 from bipedctl.report.meta import provenance
 from bipedctl.report.plots import design_progress_plot, eigenvalue_plot, gains_plot
 
 app = typer.Typer(help="Iterative BMI design (exponential or H2).", no_args_is_help=True)
-
-
-def controller_yaml(layout: ControllerLayout, xi: np.ndarray) -> str:
-    """The designed controller, accepted as input by analyze, simulate and design."""
-    subs = {}
-    for name, sub in layout.spec.subsystems.items():
-        phases = {}
-        for b in layout.blocks:
-            if b.subsystem == name:
-                val = xi[b.offset: b.offset + b.shape[0] * b.shape[1]].reshape(b.shape)
-                phases.setdefault(b.phase, {})[b.kind] = val.tolist()
-        given = sub.model_dump(include={"coordinates", "actuators", "global_variables", "free"},
-                               exclude_none=True)
-        subs[name] = {**given, "free_phases": list(sub.free_phases), "phases": phases}
-    return yaml.safe_dump({"family": layout.spec.family, "kp": layout.spec.kp,
-                           "kd": layout.spec.kd, "subsystems": subs}, sort_keys=False)
 
 
 def _certifier(kind: str, plant):
@@ -173,7 +156,8 @@ def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, override
     else:
         cfg = st.spec.h2.model_copy(update={k: v for k, v in overrides.items() if v is not None})
         opts = dict(w=cfg.w, target_h2=cfg.target_h2, max_rho=cfg.max_rho, on_iteration=on_iteration,
-                    history=list(history), scale=scale, certify=certifier)
+                    history=list(history), scale=scale, certify=certifier,
+                    solver=ReducedH2Step(w=cfg.w, max_rho=cfg.max_rho) if cfg.step == "reduced" else None)
         if cfg.method == "bfgs":
             res, direct, rounds = _direct_h2(st, plant, pools, xi0, cfg, scale, on_iteration)
             if rounds is not None:
@@ -260,6 +244,8 @@ def h2(study: StudyArg = None, out: OutOpt = Path("out/design-h2"),
        max_iter: Annotated[int | None, typer.Option("--max-iter")] = None,
        method: MethodOpt = None,
        max_rho: Annotated[float | None, typer.Option("--max-rho", help="Stability margin kept: ρ(A) below.")] = None,
+       step: Annotated[str | None, typer.Option(help="'cholesky' (the NLP of (32)-(36)) or 'reduced' "
+                                                    "(BFGS on the exact linearized H2²).")] = None,
        resume: Annotated[bool, typer.Option()] = False,
        certify: Annotated[bool, typer.Option(help="Evaluate Theorem 3's condition (44) at each iterate.")] = False,
        ) -> None:
@@ -270,5 +256,7 @@ def h2(study: StudyArg = None, out: OutOpt = Path("out/design-h2"),
     _check_method(method)
     if max_rho is not None and not 0 < max_rho <= 1:
         raise ConfigError("--max-rho", "", "expected a number in (0, 1]")
-    run_design("h2", study, out, ctrl, {"w": w, "max_iter": max_iter, "method": method, "max_rho": max_rho},
-               resume, certify)
+    if step not in (None, "cholesky", "reduced"):
+        raise ConfigError("--step", "", "expected 'cholesky' or 'reduced'")
+    run_design("h2", study, out, ctrl, {"w": w, "max_iter": max_iter, "method": method, "max_rho": max_rho,
+                                        "step": step}, resume, certify)

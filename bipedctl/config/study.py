@@ -39,6 +39,9 @@ class H2Design(Strict):
     rounds: PositiveInt = 2
     # "bmi": the iteration (29) of H2 steps; "bfgs": BFGS on ‖T_dc(ξ)‖²_H2 under ρ < max_rho
     method: Literal["bmi", "bfgs"] = "bmi"
+    # the H2 step's solver: the Cholesky NLP of (32)-(36), or its reduced form (µ the exact
+    # Lyapunov H2² of the linearized model, BFGS on Δξ alone; bmi/nonsmooth.py ReducedH2Step)
+    step: Literal["cholesky", "reduced"] = "cholesky"
     bfgs_iterations: PositiveInt = 300
 
 
