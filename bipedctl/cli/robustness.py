@@ -27,6 +27,7 @@ from bipedctl.model import build_model
 from bipedctl.model.robot import TORSO_ROLES
 from bipedctl.parallel import completed
 from bipedctl.report.meta import provenance
+from bipedctl.report.plots import save_png
 
 _OPEN: dict = {}  # per worker process: (study, controller) → (Study, orbit)
 
@@ -213,5 +214,5 @@ def _heat_map(matrix: dict, labels: list[str], path: Path) -> None:
     ax.xaxis.tick_top()
     fig.colorbar(im, ax=ax, label="fall rate")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_png(fig, path, 110)
     plt.close(fig)

@@ -21,6 +21,7 @@ from bipedctl.model.legs import leg
 from bipedctl.parallel import parallel_map
 from bipedctl.report.animation import stick_figure_gif
 from bipedctl.report.meta import provenance
+from bipedctl.report.plots import save_png
 from bipedctl.sim import CompliantSimulator, RigidSimulator, SimulationResult
 from bipedctl.sim.mujoco_sim import MujocoMissing, MujocoSimulator, import_mujoco
 from bipedctl.sim.summary import monte_carlo_summary, walk_summary
@@ -184,7 +185,7 @@ def _plots(st: Study, results: dict[str, SimulationResult], out: Path, names_of:
     axes[-1].set_ylabel("‖v_com − v_com*‖ [m/s]")
     axes[-1].legend()
     fig.tight_layout()
-    fig.savefig(out / "simulation.png", dpi=110)
+    save_png(fig, out / "simulation.png", 110)
     plt.close(fig)
     write_atomic(out / "README.txt", "simulation.png: phase portraits per step (Figs. 4, 6, 7) and the "
                  "COM-velocity deviation per stride (Fig. 5).\nwalk.gif: stick figure of the first "

@@ -13,6 +13,19 @@ import numpy as np  # noqa: E402
 MARKERS = "oxs^Dv"
 
 
+def save_png(fig, path: Path, dpi: int, **kwargs) -> None:
+    """Save a figure as a 256-colour PNG: plots have few colours, and the palette image is
+    3-4× smaller than matplotlib's RGBA (results/ stays small) with no visible change."""
+    import io
+
+    from PIL import Image
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, **kwargs)
+    buf.seek(0)
+    Image.open(buf).convert("RGB").quantize(colors=256).save(path, optimize=True)
+
+
 def eigenvalue_plot(path: Path, sets: dict[str, np.ndarray], target: float | None = None,
                     initial: str | None = "initial") -> plt.Figure:
     """Left: the unit circle with every set but ``initial`` at a scale where they are legible
@@ -42,7 +55,7 @@ def eigenvalue_plot(path: Path, sets: dict[str, np.ndarray], target: float | Non
     ax2.grid(alpha=0.3, which="both")
     fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 4), frameon=False)
     fig.tight_layout(rect=(0, 0.1, 1, 1))
-    fig.savefig(path, dpi=120)
+    save_png(fig, path, 120)
     plt.close(fig)
     return fig
 
@@ -81,7 +94,7 @@ def design_progress_plot(path: Path, records: list[dict], target: float | None =
     axes[-1].set_xlabel("iteration")
     axes[-1].xaxis.get_major_locator().set_params(integer=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_png(fig, path, 110)
     plt.close(fig)
     return fig
 
@@ -105,7 +118,7 @@ def gains_plot(path: Path, blocks: list[tuple[str, np.ndarray, np.ndarray, list[
             ax.set_yticks(range(mat.shape[0]), rlab, fontsize=7)
             ax.set_title(f"{title}, {which}" + ("" if free else " (frozen)"), fontsize=9)
         fig.colorbar(im, ax=pair, fraction=0.03)
-    fig.savefig(path, dpi=100, bbox_inches="tight")
+    save_png(fig, path, 100, bbox_inches="tight")
     plt.close(fig)
 
 
@@ -133,5 +146,5 @@ def gait_plots(path: Path, theta: np.ndarray, q: np.ndarray, names: list[str], u
     axes[1, 1].set_ylabel("normal force [N]")
     ax2.set_ylabel("|F_t| / F_n")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_png(fig, path, 110)
     plt.close(fig)
