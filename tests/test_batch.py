@@ -178,3 +178,30 @@ def test_study_list_rejects_bad_input_before_any_work(tmp_path):
     assert not out.exists()
     res = runner.invoke(app, ["batch", str(STUDY), str(STUDY), "--out", str(out)])
     assert res.exit_code == 2 and "two studies" in res.output and not out.exists()
+
+
+def test_run_logs_are_per_thread(tmp_path):
+    """A worker runs a run and, in other threads, the trials it hands to the cluster: each
+    thread's console output goes to its own run's log, never to a closed one."""
+    import threading
+
+    from bipedctl.batch.execute import _logged
+    from bipedctl.cli.common import console
+
+    inside, release = threading.Event(), threading.Event()
+
+    def run_b():
+        with _logged(tmp_path / "b.txt"):
+            inside.set()
+            release.wait(5)
+            console.print("from b")
+
+    t = threading.Thread(target=run_b)
+    with _logged(tmp_path / "a.txt"):
+        t.start()
+        inside.wait(5)
+        console.print("from a")
+    release.set()  # run a has closed its log; b prints after that
+    t.join(5)
+    assert (tmp_path / "a.txt").read_text().strip() == "from a"
+    assert (tmp_path / "b.txt").read_text().strip() == "from b"

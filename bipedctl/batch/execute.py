@@ -5,8 +5,10 @@ without run.json did not finish: a resumed batch runs it again)."""
 
 from __future__ import annotations
 
+import io
 import json
 import operator
+import threading
 import time
 import traceback
 from contextlib import contextmanager, nullcontext
@@ -128,18 +130,45 @@ def _call(run: Run, out: Path, folder: Path, paths: dict[str, Path]) -> int:
     return 0
 
 
+class _PerThread(io.TextIOBase):
+    """A console file that writes to this thread's run log when one is set: a Dask worker
+    runs a run and, in other threads, the trials that run hands to the cluster (or another
+    run), so swapping the shared console's file would send them to a closed log."""
+
+    def __init__(self, default) -> None:
+        self.default, self.local = default, threading.local()
+
+    def _target(self):
+        return getattr(self.local, "file", None) or self.default
+
+    def write(self, text: str) -> int:
+        return self._target().write(text)
+
+    def flush(self) -> None:
+        self._target().flush()
+
+    def isatty(self) -> bool:
+        return False
+
+
 @contextmanager
 def _logged(path: Path):
     """The command's console output into the run's log.txt (workers have no terminal)."""
     from bipedctl.cli.common import console, err_console
 
+    routers = []
+    for c in (console, err_console):
+        if not isinstance(c.file, _PerThread):
+            c.file = _PerThread(c.file)
+        routers.append(c.file)
     with path.open("w") as fh:
-        saved = console.file, err_console.file
-        console.file = err_console.file = fh
+        for r in routers:
+            r.local.file = fh
         try:
             yield
         finally:
-            console.file, err_console.file = saved
+            for r in routers:
+                r.local.file = None
 
 
 def _single_threaded():
