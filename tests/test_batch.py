@@ -205,3 +205,20 @@ def test_run_logs_are_per_thread(tmp_path):
     t.join(5)
     assert (tmp_path / "a.txt").read_text().strip() == "from a"
     assert (tmp_path / "b.txt").read_text().strip() == "from b"
+
+
+def test_plan_orders_runs_by_their_references_to_sweep_points():
+    """A run may name one point of a swept run (exp-w0.1) and come first in the file."""
+    from bipedctl.batch.plan import plan
+    from bipedctl.config.batch import BatchSpec
+
+    spec = BatchSpec.model_validate({"study": str(STUDY), "runs": [
+        {"name": "h2", "command": "design h2", "from": "exp-w0.1"},
+        {"name": "walk", "command": "simulate", "controller": "exp"},
+        {"name": "exp", "command": "design exp", "sweep": {"exp.w": [0.1, 0.5]}}]})
+    runs = plan(spec, STUDY.parent, "b")
+    assert [(r.name, r.needs) for r in runs] == [
+        ("exp-w0.1", []), ("exp-w0.5", []), ("h2", ["exp-w0.1"]),
+        ("walk-w0.1", ["exp-w0.1"]), ("walk-w0.5", ["exp-w0.5"])]
+    assert runs[0].inputs["study"]["exp"]["w"] == 0.1 and runs[1].inputs["study"]["exp"]["w"] == 0.5
+    assert len({r.key for r in runs}) == len(runs)

@@ -107,14 +107,23 @@ def _ordered(specs: list[RunSpec], names: dict, file: str) -> list[RunSpec]:
             raise ConfigError(file, "runs", "a cycle of dependencies: " + " → ".join([*chain, r.name]))
         state[r.name] = "visiting"
         for ref in _references(r):
-            if ref in names:
-                visit(names[ref], [*chain, r.name])
+            base = _base(ref, names)
+            if base:
+                visit(names[base], [*chain, r.name])
         state[r.name] = "done"
         done.append(r)
 
     for r in specs:
         visit(r, [])
     return done
+
+
+def _base(ref: str, names: dict[str, RunSpec]) -> str | None:
+    """The batch-file run a reference names: itself, or the swept run of a point's name
+    ("exp-w0.1" → "exp")."""
+    if ref in names:
+        return ref
+    return next((b for b, r in names.items() if r.sweep and ref.startswith(b + "-")), None)
 
 
 def _swept_upstream(r: RunSpec, names: dict, points: dict, where: str) -> list[tuple[str, dict]] | None:
