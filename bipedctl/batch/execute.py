@@ -63,6 +63,9 @@ def execute(run: Run, out: Path, upstream: dict[str, dict]) -> dict:
         paths = _write_inputs(run, folder)
         with _logged(folder / "log.txt"), _single_threaded():
             code = _call(run, out, folder, paths)
+        if not (folder / run.document).is_file():
+            raise RuntimeError(f"{run.command} exited with status {code} before writing {run.document} "
+                               f"(see {folder / 'log.txt'})")
         doc = json.loads((folder / run.document).read_text())
         record |= {"status": "completed", "exit_code": code, "error": None,
                    "result": {h: _headline(doc, h) for h in HEADLINES[run.command]},

@@ -85,7 +85,6 @@ def batch(inputs: Annotated[list[Path], typer.Argument(help="A batch YAML file, 
                           highlight=False, soft_wrap=True)
 
     t0 = time.perf_counter()
-    out.mkdir(parents=True, exist_ok=True)
     if live:
         with live:
             records = run_batch(runs, out, workers, scheduler, on_record)
