@@ -17,12 +17,11 @@ from bipedctl.config.contact import CONTACT_SPECS, MujocoContactSpec
 from bipedctl.config.errors import ConfigError
 from bipedctl.config.loader import load_spec
 from bipedctl.gait import load_gait
-from bipedctl.model.legs import leg
 from bipedctl.parallel import parallel_map
 from bipedctl.report.animation import stick_figure_gif
 from bipedctl.report.meta import provenance
-from bipedctl.report.plots import save_png
-from bipedctl.sim import CompliantSimulator, RigidSimulator, SimulationResult
+from bipedctl.report.plots import simulation_plot
+from bipedctl.sim import CompliantSimulator, RigidSimulator
 from bipedctl.sim.mujoco_sim import MujocoMissing, MujocoSimulator, import_mujoco
 from bipedctl.sim.summary import monte_carlo_summary, walk_summary
 
@@ -143,7 +142,11 @@ def simulate(study: StudyArg = None,
     report["fall_rate"] = report["monte_carlo"]["controller"]["fall_rate"] if trials > 1 else float(r.fell)
     np.savez(out / "trajectories.npz", samples=r.samples,
              **{f"t_{k}": t for k, t in enumerate(r.times)}, **{f"x_{k}": x for k, x in enumerate(r.states)})
-    _plots(st, results, out, {label: design_name(path, st) for label, (path, _) in runs.items()})
+    simulation_plot(out / "simulation.png", st.model, results,
+                    {label: design_name(path, st) for label, (path, _) in runs.items()})
+    write_atomic(out / "README.txt", "simulation.png: phase portraits per step (Figs. 4, 6, 7) and the "
+                 "COM-velocity deviation per stride (Fig. 5).\nwalk.gif: stick figure of the first "
+                 "8 s of the first controller's walk.\n")
     stick_figure_gif(out / "walk.gif", st.model, r)
     report["provenance"] = provenance(st.hashes())
     write_json(out / "summary.json", report)
@@ -160,33 +163,3 @@ def design_name(path: Path | None, st: Study) -> str:
     if path is None:
         return f"{st.spec.name} (initial ξ)"
     return Path(path).resolve().parent.name if Path(path).name == "controller.yaml" else Path(path).stem
-
-
-def _plots(st: Study, results: dict[str, SimulationResult], out: Path, names_of: dict[str, str]) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    names, n = st.model.coordinates, st.model.n
-    swing_roll = leg(st.model.spec, "left").hip_roll  # the paper's Figs. 4, 6, 7: torso and hip roll
-    wanted = [r.name for r in st.model.spec.base.rotation] + ([swing_roll.name] if swing_roll else [])
-    r = results["controller"]
-    fig, axes = plt.subplots(1, len(wanted) + 1, figsize=(4 * (len(wanted) + 1), 3.6))
-    for ax, c in zip(axes, wanted, strict=False):
-        i = names.index(c)
-        for x in r.states:
-            ax.plot(np.degrees(x[i]), np.degrees(x[n + i]), lw=0.6)
-        ax.set_xlabel(f"{c} [deg]")
-        ax.set_ylabel("rate [deg/s]")
-    for label, res in results.items():
-        axes[-1].semilogy(res.com_velocity_deviation + 1e-16, label=names_of.get(label, label))
-    axes[-1].set_xlabel("stride")
-    axes[-1].set_ylabel("‖v_com − v_com*‖ [m/s]")
-    axes[-1].legend()
-    fig.tight_layout()
-    save_png(fig, out / "simulation.png", 110)
-    plt.close(fig)
-    write_atomic(out / "README.txt", "simulation.png: phase portraits per step (Figs. 4, 6, 7) and the "
-                 "COM-velocity deviation per stride (Fig. 5).\nwalk.gif: stick figure of the first "
-                 "8 s of the first controller's walk.\n")

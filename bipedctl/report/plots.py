@@ -148,3 +148,30 @@ def gait_plots(path: Path, theta: np.ndarray, q: np.ndarray, names: list[str], u
     fig.tight_layout()
     save_png(fig, path, 110)
     plt.close(fig)
+
+
+def simulation_plot(path: Path, model, results: dict, names_of: dict[str, str]) -> None:
+    """Phase portraits of the torso angles and the swing hip roll over every step of the
+    first walk (the paper's Figs. 4, 6, 7) and the COM-velocity deviation per stride of
+    every walk (Fig. 5); ``results`` maps a label to its SimulationResult."""
+    from bipedctl.model.legs import leg
+
+    names, n = model.coordinates, model.n
+    swing_roll = leg(model.spec, "left").hip_roll
+    wanted = [r.name for r in model.spec.base.rotation] + ([swing_roll.name] if swing_roll else [])
+    r = results["controller"]
+    fig, axes = plt.subplots(1, len(wanted) + 1, figsize=(4 * (len(wanted) + 1), 3.6))
+    for ax, c in zip(axes, wanted, strict=False):
+        i = names.index(c)
+        for x in r.states:
+            ax.plot(np.degrees(x[i]), np.degrees(x[n + i]), lw=0.6)
+        ax.set_xlabel(f"{c} [deg]")
+        ax.set_ylabel("rate [deg/s]")
+    for label, res in results.items():
+        axes[-1].semilogy(res.com_velocity_deviation + 1e-16, label=names_of.get(label, label))
+    axes[-1].set_xlabel("stride")
+    axes[-1].set_ylabel("‖v_com − v_com*‖ [m/s]")
+    axes[-1].legend()
+    fig.tight_layout()
+    save_png(fig, path, 110)
+    plt.close(fig)
