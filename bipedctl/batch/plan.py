@@ -69,13 +69,11 @@ def plan(spec: BatchSpec, root: Path, file: str) -> list[Run]:
     for r in _ordered(spec.runs, names, file):
         where = f"runs[{spec.runs.index(r)}]"
         upstream = _swept_upstream(r, names, points, f"{file}: {where}")
-        for up_suffix, own in itertools.product(upstream or [("", {})], points[r.name]):
-            suffix = up_suffix[0] + own[0]
-            runs_name = r.name + suffix
-            if runs_name in runs:
-                raise ConfigError(file, f"{where}.name", f"the run name {runs_name!r} appears twice after expansion")
-            runs[runs_name] = _concrete(r, runs_name, up_suffix[0], own[1] | up_suffix[1], names, runs,
-                                        root, spec.study, f"{file}: {where}")
+        for up_suffix, (suffix, point) in itertools.product(upstream, points[r.name]):
+            name = r.name + up_suffix + suffix
+            if name in runs:
+                raise ConfigError(file, f"{where}.name", f"the run name {name!r} appears twice after expansion")
+            runs[name] = _concrete(r, name, up_suffix, point, names, runs, root, spec.study, f"{file}: {where}")
     return list(runs.values())
 
 
@@ -126,15 +124,16 @@ def _base(ref: str, names: dict[str, RunSpec]) -> str | None:
     return next((b for b, r in names.items() if r.sweep and ref.startswith(b + "-")), None)
 
 
-def _swept_upstream(r: RunSpec, names: dict, points: dict, where: str) -> list[tuple[str, dict]] | None:
-    """When the run refers to a swept run by its base name, it is expanded over that sweep."""
+def _swept_upstream(r: RunSpec, names: dict, points: dict, where: str) -> list[str]:
+    """The name suffixes the run is expanded over: those of the swept run it names by its
+    base name, or just "" (no expansion)."""
     swept = {ref for ref in _references(r) if ref in names and names[ref].sweep}
     if len(swept) > 1:
         raise ConfigError(where, "", f"refers to {len(swept)} swept runs ({', '.join(sorted(swept))}): "
                                      "name the concrete runs")
     if not swept:
-        return None
-    return [(s, {}) for s, _ in points[swept.pop()]]
+        return [""]
+    return [suffix for suffix, _ in points[swept.pop()]]
 
 
 def _concrete(r: RunSpec, name: str, up_suffix: str, point: dict, names: dict, done: dict[str, Run],
