@@ -222,3 +222,17 @@ def test_plan_orders_runs_by_their_references_to_sweep_points():
         ("walk-w0.1", ["exp-w0.1"]), ("walk-w0.5", ["exp-w0.5"])]
     assert runs[0].inputs["study"]["exp"]["w"] == 0.1 and runs[1].inputs["study"]["exp"]["w"] == 0.5
     assert len({r.key for r in runs}) == len(runs)
+
+
+def test_after_a_run_log_the_console_writes_to_the_current_stdout(tmp_path, capsys):
+    """The per-thread router falls back to sys.stdout as it is at write time: a test runner
+    (or CliRunner) that swaps stdout after a batch still sees the console's output."""
+    from bipedctl.batch.execute import _logged
+    from bipedctl.cli.common import console
+
+    with _logged(tmp_path / "a.txt"):
+        console.print("into the log")
+    console.print("after the run")
+    assert "after the run" in capsys.readouterr().out
+    res = runner.invoke(app, ["schema", "study"])
+    assert res.exit_code == 0 and "exp" in res.output

@@ -8,6 +8,7 @@ from __future__ import annotations
 import io
 import json
 import operator
+import sys
 import threading
 import time
 import traceback
@@ -138,11 +139,12 @@ class _PerThread(io.TextIOBase):
     runs a run and, in other threads, the trials that run hands to the cluster (or another
     run), so swapping the shared console's file would send them to a closed log."""
 
-    def __init__(self, default) -> None:
-        self.default, self.local = default, threading.local()
+    def __init__(self, stderr: bool) -> None:
+        self.stderr, self.local = stderr, threading.local()
 
     def _target(self):
-        return getattr(self.local, "file", None) or self.default
+        # without a run log: the process's stream as it is now (a test runner swaps it)
+        return getattr(self.local, "file", None) or (sys.stderr if self.stderr else sys.stdout)
 
     def write(self, text: str) -> int:
         return self._target().write(text)
@@ -162,7 +164,7 @@ def _logged(path: Path):
     routers = []
     for c in (console, err_console):
         if not isinstance(c.file, _PerThread):
-            c.file = _PerThread(c.file)
+            c.file = _PerThread(c.stderr)
         routers.append(c.file)
     with path.open("w") as fh:
         for r in routers:
