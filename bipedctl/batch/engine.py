@@ -14,6 +14,7 @@ from bipedctl.config.errors import ConfigError
 
 
 def import_distributed():
+    """The ``distributed`` package, or a ConfigError naming the extra that installs it."""
     try:
         import distributed
     except ImportError:

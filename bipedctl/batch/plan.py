@@ -63,6 +63,7 @@ def load_batch(path: Path) -> list[Run]:
 
 
 def plan(spec: BatchSpec, root: Path, file: str) -> list[Run]:
+    """The concrete runs of a validated batch (paths relative to ``root``; errors name ``file``)."""
     names = {r.name: r for r in spec.runs}
     points = {r.name: _points(r) for r in spec.runs}
     runs: dict[str, Run] = {}

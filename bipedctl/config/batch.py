@@ -49,11 +49,14 @@ class RunSpec(Strict):
 
 
 class BatchSpec(Strict):
+    """A batch file: its runs, and defaults for them."""
+
     study: str | None = None  # the study of every run that names none (default: the shipped 3D one)
     runs: list[RunSpec] = Field(min_length=1)
     workers: int | None = Field(None, ge=1)  # default for --workers
 
     def semantic_errors(self) -> list[tuple[str, str]]:
+        """Rules across fields: unique names, each command's options, expectations, from."""
         errs: list[tuple[str, str]] = []
         names = [r.name for r in self.runs]
         for i, r in enumerate(self.runs):
