@@ -28,7 +28,7 @@ def _batch(folder: Path, runs: list[dict], name: str = "batch") -> Path:
 
 def _wall(path: Path, out: Path, workers: int) -> tuple[float, list[dict]]:
     t0 = time.perf_counter()
-    records = run_batch(load_batch(path), out, workers)
+    records = run_batch(load_batch(path)[0], out, workers)
     return time.perf_counter() - t0, records
 
 

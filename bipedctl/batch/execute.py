@@ -188,7 +188,7 @@ def _single_threaded():
 
 def _headline(doc: dict, dotted: str) -> Any:
     value = lookup(doc, dotted)
-    return len(value) if isinstance(value, list) and dotted == "iterations" else value
+    return len(value) if isinstance(value, list) else value  # a design's iterations: their number
 
 
 def lookup(doc: Any, dotted: str) -> Any:
@@ -210,7 +210,5 @@ def check(expr: str, doc: dict) -> dict:
     """One expectation ``path op number`` against the run's document."""
     path, op, rhs = EXPECT.match(expr).groups()
     value = lookup(doc, path)
-    held = isinstance(value, int | float) and not isinstance(value, bool) and OPS[op](value, float(rhs))
-    if isinstance(value, bool):
-        held = OPS[op](float(value), float(rhs))
+    held = isinstance(value, int | float) and OPS[op](float(value), float(rhs))  # a bool reads as 0 / 1
     return {"expect": expr, "value": value, "held": bool(held)}

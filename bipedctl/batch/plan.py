@@ -56,10 +56,11 @@ def upstream_runs(refs: dict[str, Any]) -> list[str]:
     return [refs[k] for k in ("controller_run", "from_run") if k in refs] + list(refs.get("compare_runs", []))
 
 
-def load_batch(path: Path) -> list[Run]:
-    """The runs of a batch file, in an order where every run follows the ones it needs."""
+def load_batch(path: Path) -> tuple[list[Run], int | None]:
+    """The runs of a batch file, in an order where every run follows the ones it needs, and
+    the file's default number of workers."""
     spec = load_spec(BatchSpec, path)
-    return plan(spec, path.resolve().parent, str(path))
+    return plan(spec, path.resolve().parent, str(path)), spec.workers
 
 
 def plan(spec: BatchSpec, root: Path, file: str) -> list[Run]:

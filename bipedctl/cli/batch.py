@@ -62,8 +62,8 @@ def batch(inputs: Annotated[list[Path], typer.Argument(help="A batch YAML file, 
     by their inputs' content: a re-run skips completed runs and a killed batch resumes.
     Exit 1 when a run failed or an expectation did not hold; 2 for a bad batch file."""
     if _is_batch_file(inputs):
-        runs = load_batch(inputs[0])
-        workers = workers or read_yaml(inputs[0]).get("workers") or 2
+        runs, default_workers = load_batch(inputs[0])
+        workers = workers or default_workers or 2
     else:
         runs = _shorthand(inputs, h2)
         workers = workers or 2

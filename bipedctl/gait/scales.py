@@ -14,16 +14,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from bipedctl.config.gait import GaitSpec
-from bipedctl.model.legs import HUMAN_LEG, RobotScale
+from bipedctl.model.legs import HUMAN_LEG, HUMAN_TIME, RobotScale
 from bipedctl.model.robot import RobotModel
 
 # The optimizer's former constants for the shipped human leg (L = 0.9275 m, g = 9.81), in the
 # robot's units, so that the shipped gaits solve to the same orbits: 0.2–2 s steps, the swing
 # foot 2 mm up, θ̇ ≥ 0.05 rad/s.
-_HUMAN_TIME = (HUMAN_LEG / 9.81) ** 0.5
-STEP_TIME = (0.2 / _HUMAN_TIME, 2.0 / _HUMAN_TIME)  # step duration bounds in √(L/g): 0.65–6.5
+STEP_TIME = (0.2 / HUMAN_TIME, 2.0 / HUMAN_TIME)  # step duration bounds in √(L/g): 0.65–6.5
 FOOT_ABOVE = 0.002 / HUMAN_LEG  # the swing foot's least height between lift-off and touchdown, in L
-THETA_RATE = 0.05 * _HUMAN_TIME  # the least θ̇, in √(g/L): 0.0154
+THETA_RATE = 0.05 * HUMAN_TIME  # the least θ̇, in √(g/L): 0.0154
 MAX_FROUDE = 1.0  # v²/(g L): beyond it the stance leg would have to pull (walking, not running)
 MAX_STEP = 1.8  # step length in L (the initial guess opens the legs to at most 2·arcsin 0.9)
 # gait-spec defaults: (the shipped human's value, its unit) for a robot of its own size

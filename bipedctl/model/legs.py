@@ -132,6 +132,7 @@ def default_subsystems(spec: RobotSpec) -> dict[str, dict[str, list[str]]]:
 
 
 HUMAN_LEG, HUMAN_MGL = 0.9275, 75.0 * 9.81 * 0.9275  # the shipped biped's leg [m] and m g L [N m]
+HUMAN_TIME = float(np.sqrt(HUMAN_LEG / 9.81))  # its √(L/g) [s]
 
 
 @dataclass(frozen=True)
@@ -153,5 +154,5 @@ class RobotScale:
         return float(np.sqrt(self.leg_length / self.gravity))
 
     def ratio(self, unit: str) -> float:
-        length, time = self.leg_length / HUMAN_LEG, self.time / float(np.sqrt(HUMAN_LEG / 9.81))
+        length, time = self.leg_length / HUMAN_LEG, self.time / HUMAN_TIME
         return {"L": length, "mgL": self.weight * self.leg_length / HUMAN_MGL, "t": time, "v": length / time}[unit]
