@@ -31,15 +31,15 @@ def test_drop_test_settles_at_millimetre_penetration(study, orbit):
     sim = CompliantSimulator(m, orbit, study.layout, study.layout.xi0, c, laws={"R": law, "L": law})
     nt, ne = m.n_translation, m.n_ext
     qe = np.zeros(ne)
-    foot_z = float(np.array(m["feet_ext"](qe)[0])[2, 0])
+    foot_z = float(np.array(m.floating.feet(qe)[0])[2, 0])
     qe[nt - 1] = -foot_z + 0.02
     X0 = np.concatenate([qe, np.zeros(ne + 4)])
     states, mon = sim.integrate(X0, 2.0)
 
     def stored(X):
-        T, V = (float(a) for a in m["energy_ext"](X[:ne], X[ne:2 * ne]))
+        T, V = (float(a) for a in m.floating.energy(X[:ne], X[ne:2 * ne]))
         joints = m.input_matrix.T @ X[nt:ne]
-        feet = np.array([float(np.array(p)[2, 0]) for p in m["feet_ext"](X[:ne])])
+        feet = np.array([float(np.array(p)[2, 0]) for p in m.floating.feet(X[:ne])])
         pen = np.maximum(0, -feet)
         return T + V + 0.5 * kp * joints @ joints + np.sum(c.stiffness * pen ** (c.exponent + 1) / (c.exponent + 1))
 
@@ -112,9 +112,9 @@ def test_next_touchdown_is_one_stride_of_the_compliant_return_map(study, orbit, 
     y = sim.next_touchdown(orbit.x_star)
     n = study.model.n
     assert y is not None and 0 < np.linalg.norm(y - orbit.x_star) < 0.2
-    qe, _ = study.model["base_R"](y[:n], y[n:])
-    left = float(np.array(study.model["feet_ext"](qe)[1])[2, 0])
-    right = float(np.array(study.model["feet_ext"](qe)[0])[2, 0])
+    qe, _ = study.model.pinned("R").base(y[:n], y[n:])
+    left = float(np.array(study.model.floating.feet(qe)[1])[2, 0])
+    right = float(np.array(study.model.floating.feet(qe)[0])[2, 0])
     assert abs(left - right) < 5e-3  # both feet at ground level, up to the stance foot's penetration
     pool = CompliantStrides(study.model, orbit, study.layout, sim.contact)
     (y2,) = pool(robust_design.xi, [orbit.x_star])

@@ -42,7 +42,7 @@ def test_impacts_close_the_two_step_cycle(free):
     model, n = st.model, st.model.n
     for s, new in (("R", "L"), ("L", "R")):
         x = orbit.phase(s).nodes[:, -1]
-        qd = np.array(model[f"impact_{s}{new}"](x[:n], x[n:])[0]).ravel()
+        qd = np.array(model.pinned(s).impact(x[:n], x[n:])[0]).ravel()
         np.testing.assert_allclose(np.concatenate([x[:n], qd]), orbit.phase(new).nodes[:, 0], atol=1e-9)
 
 

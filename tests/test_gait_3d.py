@@ -29,7 +29,7 @@ def test_default_3d_gait_from_cold_start(default_orbit):
     assert m["min_normal_force"] >= 0.2 * model.total_mass * model.spec.gravity * 0.999
     # symmetric: the impact maps the end of the left step onto the start of the right one
     n, xL = model.n, orbit.phase("L").nodes[:, -1]
-    qd = np.array(model["impact_LR"](xL[:n], xL[n:])[0]).ravel()
+    qd = np.array(model.pinned("L").impact(xL[:n], xL[n:])[0]).ravel()
     np.testing.assert_allclose(np.concatenate([xL[:n], qd]), orbit.phase("R").nodes[:, 0], atol=1e-8)
 
 

@@ -23,8 +23,7 @@ def _check_constraints(study, orbit):
         assert (np.hypot(F[:, 0], F[:, 1]) / F[:, 2]).max() <= gait.friction * (1 + 1e-3)
         c = orbit.phase(s).law.c
         assert np.all(np.diff(c @ y[:n]) > 0)  # θ strictly monotonic
-        swing = 1 if s == "R" else 0
-        h = np.array([float(np.array(model[f"feet_{s}"](y[:n, k], y[n:, k])[swing])[2, 0])
+        h = np.array([float(np.array(model.pinned(s).swing_foot(y[:n, k], y[n:, k])[0])[2, 0])
                       for k in range(y.shape[1])])
         assert h[1:-1].min() > -1e-6  # the swing foot stays above the ground ...
         height_at_mid = np.interp(0.5 * (t[0] + t[-1]), t, h)
@@ -49,7 +48,7 @@ def test_3d_gait_is_symmetric(name):
     n = m.n
     L = orbit.phase("L")
     xL = L.nodes[:, -1]
-    qd = np.array(m["impact_LR"](xL[:n], xL[n:])[0]).ravel()
+    qd = np.array(m.pinned("L").impact(xL[:n], xL[n:])[0]).ravel()
     np.testing.assert_allclose(np.concatenate([xL[:n], qd]), orbit.phase("R").nodes[:, 0], atol=1e-8)
 
 
@@ -68,9 +67,10 @@ def test_landing_options_hold_on_the_solved_planar_gait(model2d):
     def heights_and_end_acceleration(orb):
         ph = orb.phase("R")
         X = ph.nodes
-        z = np.array([float(np.array(model2d["feet_R"](X[:n, k], X[n:, k])[1])[2, 0]) for k in range(X.shape[1])])
+        swing = model2d.pinned("R").swing_foot
+        z = np.array([float(np.array(swing(X[:n, k], X[n:, k])[0])[2, 0]) for k in range(X.shape[1])])
         q, v = X[:n, -1], X[n:, -1]
-        acc = np.array(model2d["forward_dynamics_R"](q, v, ph.law(q))).ravel()
+        acc = np.array(model2d.pinned("R").forward_dynamics(q, v, ph.law(q))).ravel()
         return z, acc
 
     z_free, a_free = heights_and_end_acceleration(free)
@@ -89,3 +89,27 @@ def test_time_limit_stops_the_gait_optimizer(model2d):
         update={"intervals": 10, "expand": False, "time_limit": 0.05})
     sol = opt.solve_gait(model2d, spec)
     assert sol.solver_status == "Maximum_WallTime_Exceeded"
+
+
+def test_yaw_amplitude_bounds_the_heading_at_every_node():
+    """`yaw_amplitude` bounds the heading coordinate (found from the spec) at every node of
+    the NLP and leaves the other coordinates free."""
+    from bipedctl.gait.scales import GaitScale
+    from bipedctl.gait.transcription import GaitNLP
+    from bipedctl.model import build_model, load_robot
+
+    model = build_model(load_robot(config_path("robots", "biped3d")))
+    spec = load_gait(config_path("gaits", "biped3d-0.6")).model_copy(
+        update={"intervals": 4, "expand": False, "yaw_amplitude": 0.2})
+    nlp = GaitNLP.build(model, GaitScale.of(model).resolved(spec))
+    lbw, ubw, _, _ = nlp.bounds
+    X = nlp.steps[0].X
+    off = nlp.tr.offset(X)
+    lo, hi = (b[off: off + X.numel()].reshape(X.shape, order="F") for b in (lbw, ubw))
+    k = model.heading_coordinate()
+    assert k is not None
+    np.testing.assert_array_equal(lo[k], -0.2)
+    np.testing.assert_array_equal(hi[k], 0.2)
+    others = [i for i in range(model.n) if i != k and model.coordinates[i] not in
+              {j.name for j in model.spec.joints if j.limits}]
+    assert np.all(np.isinf(lo[others])) and np.all(np.isinf(hi[others]))

@@ -5,6 +5,7 @@ back to warm re-solves and still meets the speed and step length on the producti
 import pytest
 
 import bipedctl.gait.optimize as opt
+import bipedctl.gait.refine as refine
 from bipedctl.config.loader import config_path
 from bipedctl.gait import load_gait
 
@@ -17,7 +18,7 @@ class _Singular:
 def test_timing_correction_falls_back_to_warm_resolves(model2d, monkeypatch):
     # a tolerance the first refinement does not meet, so that a correction is needed
     spec = load_gait(config_path("gaits", "biped2d-0.6")).model_copy(update={"timing_tol": 1e-7})
-    monkeypatch.setattr(opt, "OptimumPredictor", _Singular)
+    monkeypatch.setattr(refine, "OptimumPredictor", _Singular)
     messages = []
     sol = opt.solve_gait(model2d, spec, log=messages.append)
     assert any("predictor unavailable" in m for m in messages)

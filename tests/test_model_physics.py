@@ -51,13 +51,13 @@ def test_extended_dynamics_match_pinocchio(model, rng):
         qe, qde = rng.uniform(-1, 1, model.n_ext), rng.uniform(-2, 2, model.n_ext)
         M_pin = pin.crba(pm, data, qe)
         M_pin = np.triu(M_pin) + np.triu(M_pin, 1).T
-        M = np.array(model["mass_matrix_ext"](qe))
+        M = np.array(model.floating.mass_matrix(qe))
         np.testing.assert_allclose(M, M_pin, atol=1e-10, rtol=1e-10)
         h_pin = pin.rnea(pm, data, qe, qde, np.zeros(model.n_ext))
-        np.testing.assert_allclose(np.array(model["bias_ext"](qe, qde)).ravel(), h_pin,
+        np.testing.assert_allclose(np.array(model.floating.bias(qe, qde)).ravel(), h_pin,
                                    atol=1e-9, rtol=1e-10)
         pin.centerOfMass(pm, data, qe)
-        np.testing.assert_allclose(np.array(model["com_ext"](qe)).ravel(), data.com[0], atol=1e-12)
+        np.testing.assert_allclose(np.array(model.floating.com(qe)).ravel(), data.com[0], atol=1e-12)
 
 
 @pytest.mark.parametrize("stance", STANCES)
@@ -67,12 +67,12 @@ def test_virtual_work_dynamics_equal_lagrangian(model, rng, stance):
 
     n = model.n
     q, qd, qdd = cs.SX.sym("q", n), cs.SX.sym("qd", n), cs.SX.sym("qdd", n)
-    T, V = model[f"energy_{stance}"](q, qd)
+    T, V = model.pinned(stance).energy(q, qd)
     lagrange = cs.Function("lagrange", [q, qd, qdd], [lagrangian_inverse_dynamics(T, V, q, qd, qdd)])
     for _ in range(5):
         args = rng.uniform(-1, 1, n), rng.uniform(-2, 2, n), rng.normal(size=n)
         expected = np.array(lagrange(*args)).ravel()
-        got = np.array(model[f"inverse_dynamics_{stance}"](*args)).ravel()
+        got = np.array(model.pinned(stance).inverse_dynamics(*args)).ravel()
         np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
 
 
@@ -85,21 +85,21 @@ def test_total_mass_and_layout(model3d):
 def test_mass_matrix_spd_and_consistent(model, rng, stance):
     for _ in range(10):
         q, qd = random_state(model, rng)
-        M = np.array(model[f"mass_matrix_{stance}"](q))
+        M = np.array(model.pinned(stance).mass_matrix(q))
         np.testing.assert_allclose(M, M.T, atol=1e-12)
         assert np.linalg.eigvalsh(M)[0] > 0
         # pinned M is the extended one seen through the constraint Jacobian J_s
-        qe, _ = model[f"base_{stance}"](q, qd)
-        Js = np.column_stack([np.array(model[f"base_{stance}"](q, e)[1]).ravel()
+        qe, _ = model.pinned(stance).base(q, qd)
+        Js = np.column_stack([np.array(model.pinned(stance).base(q, e)[1]).ravel()
                               for e in np.eye(model.n)])
-        Me = np.array(model["mass_matrix_ext"](qe))
+        Me = np.array(model.floating.mass_matrix(qe))
         np.testing.assert_allclose(M, Js.T @ Me @ Js, atol=1e-10)
 
 
 @pytest.mark.parametrize("stance", STANCES)
 def test_pinned_foot_stays_at_origin(model, rng, stance):
     q, qd = random_state(model, rng)
-    p_r, p_l, v_r, v_l = (np.array(a).ravel() for a in model[f"feet_{stance}"](q, qd))
+    p_r, p_l, v_r, v_l = (np.array(a).ravel() for a in model.pinned(stance).feet(q, qd))
     p, v = (p_r, v_r) if stance == "R" else (p_l, v_l)
     rows = [AXES[a] for a in model.spec.base.translation]
     np.testing.assert_allclose(p[rows], 0, atol=1e-14)
@@ -110,7 +110,7 @@ def test_pinned_foot_stays_at_origin(model, rng, stance):
 def test_energy_conserved_unactuated(model, stance):
     """Unactuated pinned model over one second: relative energy drift < 1e-8."""
     n = model.n
-    fd = model[f"forward_dynamics_{stance}"]
+    fd = model.pinned(stance).forward_dynamics
     u0 = np.zeros(len(model.actuators))
 
     def rhs(_t, x):
@@ -120,13 +120,13 @@ def test_energy_conserved_unactuated(model, stance):
     x0 = np.concatenate([rng.uniform(-0.2, 0.2, n), rng.uniform(-0.5, 0.5, n)])
 
     def energy(x):
-        T, V = model[f"energy_{stance}"](x[:n], x[n:])
+        T, V = model.pinned(stance).energy(x[:n], x[n:])
         return float(T) + float(V)
 
     sol = solve_ivp(rhs, (0, 1.0), x0, method="DOP853", rtol=1e-13, atol=1e-13)
     assert sol.success
     E = np.array([energy(x) for x in sol.y.T])
-    scale = abs(E[0]) + float(model["energy_" + stance](x0[:n], x0[n:])[0])
+    scale = abs(E[0]) + float(model.pinned(stance).energy(x0[:n], x0[n:])[0])
     assert np.max(np.abs(E - E[0])) / scale < 1e-8
     assert np.ptp(sol.y[0]) > 1e-3  # it actually moved
 
@@ -136,13 +136,13 @@ def test_ground_force_balances_inverse_dynamics(model, rng, stance):
     """F = m (a_com + g) equals the translational rows of the extended equations."""
     q, qd = random_state(model, rng)
     qdd = rng.normal(size=model.n)
-    F = np.array(model[f"grf_{stance}"](q, qd, qdd)).ravel()
-    qe, qde = (np.array(a).ravel() for a in model[f"base_{stance}"](q, qd))
+    F = np.array(model.pinned(stance).grf(q, qd, qdd)).ravel()
+    qe, qde = (np.array(a).ravel() for a in model.pinned(stance).base(q, qd))
     eps = 1e-6  # q̈_e by differentiating q̇_e(q, q̇) along (q̇, q̈)
-    qde_p = np.array(model[f"base_{stance}"](q + eps * qd, qd + eps * qdd)[1]).ravel()
-    qde_m = np.array(model[f"base_{stance}"](q - eps * qd, qd - eps * qdd)[1]).ravel()
+    qde_p = np.array(model.pinned(stance).base(q + eps * qd, qd + eps * qdd)[1]).ravel()
+    qde_m = np.array(model.pinned(stance).base(q - eps * qd, qd - eps * qdd)[1]).ravel()
     qdde = (qde_p - qde_m) / (2 * eps)
-    lhs = np.array(model["mass_matrix_ext"](qe)) @ qdde + np.array(model["bias_ext"](qe, qde)).ravel()
+    lhs = np.array(model.floating.mass_matrix(qe)) @ qdde + np.array(model.floating.bias(qe, qde)).ravel()
     rows = [AXES[a] for a in model.spec.base.translation]
     np.testing.assert_allclose(F[rows], lhs[: model.n_translation], rtol=1e-6, atol=1e-5)
 
@@ -151,18 +151,24 @@ def test_ground_force_balances_inverse_dynamics(model, rng, stance):
 def test_impact_map_properties(model, rng, stance):
     new = "L" if stance == "R" else "R"
     q, qd = random_state(model, rng)
-    qd_plus, impulse, _ = (np.array(a).ravel() for a in model[f"impact_{stance}{new}"](q, qd))
-    # new stance foot at rest after the impact (in the new stance's own coordinates)
-    _, _, v_r, v_l = (np.array(a).ravel() for a in model[f"feet_{new}"](q, qd_plus))
-    np.testing.assert_allclose(v_l if new == "L" else v_r, 0, atol=1e-10)
+    qd_plus, impulse, _ = (np.array(a).ravel() for a in model.pinned(stance).impact(q, qd))
+    # the impulse balance of the floating base, every row: M_e (q̇_e⁺ − q̇_e⁻) = J_newᵀ Λ, with
+    # q̇_e⁺ the floating velocity that keeps the new stance foot at rest
+    qe, qde_minus = (np.array(a).ravel() for a in model.pinned(stance).base(q, qd))
+    _, qde_plus = (np.array(a).ravel() for a in model.pinned(new).base(q, qd_plus))
+    J_new = np.array(model.floating.foot_jacobians(qe)[0 if new == "R" else 1])
+    rows = [AXES[a] for a in model.spec.base.translation]
+    balance = np.array(model.floating.mass_matrix(qe)) @ (qde_plus - qde_minus) - J_new[rows].T @ impulse[rows]
+    np.testing.assert_allclose(balance, 0, atol=1e-9)
+    np.testing.assert_allclose(J_new @ qde_plus, 0, atol=1e-10)  # the new foot at rest
     # linear momentum jump equals the impulse on the new stance foot
     m = model.total_mass
-    _, v_minus = model[f"com_{stance}"](q, qd)
-    _, v_plus = model[f"com_{new}"](q, qd_plus)
+    _, v_minus = model.pinned(stance).com(q, qd)
+    _, v_plus = model.pinned(new).com(q, qd_plus)
     rows = [AXES[a] for a in model.spec.base.translation]
     jump = m * (np.array(v_plus) - np.array(v_minus)).ravel()
     np.testing.assert_allclose(jump[rows], impulse[rows], atol=1e-9)
     # the joint velocities change but the configuration does not: energy is lost
-    T_minus = float(model[f"energy_{stance}"](q, qd)[0])
-    T_plus = float(model[f"energy_{new}"](q, qd_plus)[0])
+    T_minus = float(model.pinned(stance).energy(q, qd)[0])
+    T_plus = float(model.pinned(new).energy(q, qd_plus)[0])
     assert T_plus <= T_minus + 1e-9

@@ -50,18 +50,18 @@ def test_mujoco_model_matches_the_projects(model, rng):
         mujoco.mj_forward(m, d)
         M = np.zeros((m.nv, m.nv))
         mujoco.mj_fullM(m, d, M)
-        Me = np.array(model["mass_matrix_ext"](qe))
+        Me = np.array(model.floating.mass_matrix(qe))
         np.testing.assert_allclose(T.T @ M @ T, Me, atol=1e-10 * np.abs(Me).max())
         # unforced motion: qacc = T q̈_e + Ṫ q̇_e, Ṫ by central differences along q̇_e
-        qdd = np.linalg.solve(Me, -np.array(model["bias_ext"](qe, qde)).ravel())
+        qdd = np.linalg.solve(Me, -np.array(model.floating.bias(qe, qde)).ravel())
         Tdot = np.zeros_like(T)
         if bm is not None:
             eps = 1e-6
             Tp, Tm = (bm.velocity_map(qe[3:6] + s * eps * qde[3:6]) for s in (1, -1))
             Tdot[:6, :6] = (Tp - Tm) / (2 * eps)
         np.testing.assert_allclose(d.qacc, T @ qdd + Tdot @ qde, atol=1e-7 * max(1, np.abs(d.qacc).max()))
-        np.testing.assert_allclose(d.subtree_com[1], np.array(model["com_ext"](qe)).ravel(), atol=1e-12)
-        feet = [np.array(p).ravel() for p in model["feet_ext"](qe)]
+        np.testing.assert_allclose(d.subtree_com[1], np.array(model.floating.com(qe)).ravel(), atol=1e-12)
+        feet = [np.array(p).ravel() for p in model.floating.feet(qe)]
         for side, p in zip(("right", "left"), feet, strict=True):
             gid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, FOOT_GEOM[side])
             # the sphere's centre lies one radius from the foot point towards the shank's origin

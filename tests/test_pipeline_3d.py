@@ -32,7 +32,7 @@ def test_shipped_orbit_is_a_symmetric_gait(setup):
     assert np.all(np.diff(orbit.phase("R").theta()) > 0) and np.all(np.diff(orbit.phase("L").theta()) > 0)
     # the left step is the mirror image: the L phase starts where Δ_RL sends x*
     n = st.model.n
-    qd_plus = np.array(st.model["impact_RL"](orbit.x_star[:n], orbit.x_star[n:])[0]).ravel()
+    qd_plus = np.array(st.model.pinned("R").impact(orbit.x_star[:n], orbit.x_star[n:])[0]).ravel()
     np.testing.assert_allclose(np.concatenate([orbit.x_star[:n], qd_plus]), orbit.phase("L").nodes[:, 0],
                                atol=1e-9)
 

@@ -190,6 +190,7 @@ def test_reports_are_strict_json(tmp_path):
     ({"speed": 0.05}, "step_length", "outside"),
     ({"step_length": 2.0, "speed": 1.2}, "step_length", "beyond"),
     ({"clearance": 0.6}, "clearance", "half"),
+    ({"torque_limit": 1.0}, "torque_limit", "against gravity"),
 ])
 def test_gaits_the_robot_cannot_walk_exit_2_before_any_solve(tmp_path, extra, key, words):
     """Checked in the robot's own units (leg length, √(L/g)) in well under a second."""

@@ -11,7 +11,8 @@ from scipy.spatial.transform import Rotation
 
 from bipedctl.config.loader import config_path
 from bipedctl.config.robot import RobotSpec
-from bipedctl.gait.optimize import _heading_closure, _initial_guess, default_phasing
+from bipedctl.gait.refine import heading_closure
+from bipedctl.gait.transcription import _initial_guess, default_phasing
 from bipedctl.model import build_model, load_robot
 from bipedctl.model.legs import leg, leg_angle_gradient
 from bipedctl.model.mirror import mirror_matrix
@@ -52,7 +53,7 @@ def test_structure_does_not_depend_on_names(robot, rng):
     np.testing.assert_array_equal(mirror_matrix(spec), mirror_matrix(twin))
     gait = GaitSpec(robot="unused", step_length=0.4, step_width=0.16 if a.n_translation == 3 else None)
     np.testing.assert_array_equal(_initial_guess(a, gait, 20, 0.6), _initial_guess(b, gait, 20, 0.6))
-    assert _heading_closure(a) == _heading_closure(b)
+    assert heading_closure(a) == heading_closure(b)
 
 
 def test_the_phasing_is_the_leg_angle(model):
@@ -73,7 +74,7 @@ def test_the_phasing_is_the_leg_angle(model):
     def leg_angle(q: np.ndarray) -> float:
         """atan2(Δy, Δz) of hip − right foot with the right foot pinned at the origin: the
         pelvis from the model's base_R, the hip offset turned by the base rotations."""
-        qe = np.array(model["base_R"](q, np.zeros(model.n))[0]).ravel()
+        qe = np.array(model.pinned("R").base(q, np.zeros(model.n))[0]).ravel()
         pelvis = np.zeros(3)
         pelvis[[axes[a] for a in spec.base.translation]] = qe[:model.n_translation]
         turn = Rotation.identity()

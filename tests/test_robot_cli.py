@@ -34,7 +34,7 @@ def test_export_urdf_loads_in_pinocchio(tmp_path, model3d):
     q = pin.neutral(pm)
     pin.centerOfMass(pm, data, q)
     qe = np.zeros(model3d.n_ext)
-    np.testing.assert_allclose(data.com[0], np.array(model3d["com_ext"](qe)).ravel(), atol=1e-9)
+    np.testing.assert_allclose(data.com[0], np.array(model3d.floating.com(qe)).ravel(), atol=1e-9)
 
 
 def mutate(fn):

@@ -30,9 +30,10 @@ def _spec(data: dict) -> RobotSpec:
 def _same_dynamics(a, b, rng, tol: float) -> None:
     for _ in range(5):
         qe, qde = rng.normal(size=a.n_ext), rng.normal(size=a.n_ext)
-        for f, args in (("mass_matrix_ext", (qe,)), ("bias_ext", (qe, qde)), ("com_ext", (qe,))):
-            np.testing.assert_allclose(np.array(b[f](*args)), np.array(a[f](*args)), atol=tol, err_msg=f)
-        for fa, fb in zip(a["feet_ext"](qe), b["feet_ext"](qe), strict=True):
+        for f, args in (("mass_matrix", (qe,)), ("bias", (qe, qde)), ("com", (qe,))):
+            got, want = getattr(b.floating, f)(*args), getattr(a.floating, f)(*args)
+            np.testing.assert_allclose(np.array(got), np.array(want), atol=tol, err_msg=f)
+        for fa, fb in zip(a.floating.feet(qe), b.floating.feet(qe), strict=True):
             np.testing.assert_allclose(np.array(fb), np.array(fa), atol=tol, err_msg="feet")
 
 
@@ -132,12 +133,12 @@ def test_third_party_biped_agrees_with_pinocchio(rng):
         q[qidx] = joints
         qe = np.concatenate([np.zeros(6), joints])
         M_pin = pin.crba(pm, data, q)
-        M = np.array(model["mass_matrix_ext"](qe))
+        M = np.array(model.floating.mass_matrix(qe))
         np.testing.assert_allclose(M[6:, 6:], M_pin[np.ix_(idx, idx)], atol=1e-10)
         g_pin = pin.rnea(pm, data, q, np.zeros(pm.nv), np.zeros(pm.nv))
-        g = np.array(model["bias_ext"](qe, np.zeros(model.n_ext))).ravel()
+        g = np.array(model.floating.bias(qe, np.zeros(model.n_ext))).ravel()
         np.testing.assert_allclose(g[6:], g_pin[idx], atol=1e-10)
-        np.testing.assert_allclose(np.array(model["com_ext"](qe)).ravel(), forward @ pin.centerOfMass(pm, data, q),
+        np.testing.assert_allclose(np.array(model.floating.com(qe)).ravel(), forward @ pin.centerOfMass(pm, data, q),
                                    atol=1e-10)
 
 

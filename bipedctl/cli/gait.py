@@ -64,7 +64,8 @@ def _plots(model, orbit, path: Path) -> None:
     ph = orbit.phase("R")
     X = ph.nodes
     u, _, F = node_signals(model, orbit, "R")
-    height = np.array([float(model["feet_R"](X[:model.n, k], X[model.n:, k])[1][2]) for k in range(ph.steps + 1)])
+    swing = model.pinned("R").swing_foot
+    height = np.array([float(swing(X[:model.n, k], X[model.n:, k])[0][2]) for k in range(ph.steps + 1)])
     t = np.linspace(0, ph.T, ph.steps + 1)
     gait_plots(path, ph.theta(), X[:model.n], model.coordinates, u, model.actuators, t, height,
                F[:, 2], np.hypot(F[:, 0], F[:, 1]) / F[:, 2])

@@ -43,6 +43,10 @@ class GaitSpec(BaseModel):
     # accelerating hard at touchdown (200 rad/s² at the knee on the unconstrained optimum)
     # turns millisecond timing errors into rad/s velocity errors through the impact.
     landing_acceleration: float | None = Field(None, gt=0)
+    # the heading (base rotation about the vertical) within ±yaw_amplitude at every node [rad]
+    # (None: free; 3D only). A point-foot gait may swing the torso ±19° per step; soft ground
+    # then reverses that yaw rate through the trailing foot's friction in double support.
+    yaw_amplitude: float | None = Field(None, gt=0)
     max_iter: PositiveInt = 3000
     time_limit: PositiveFloat | None = None  # wall-clock seconds per Ipopt solve (None: no limit)
     expand: bool = False  # expand the whole NLP to SX (faster iterations, slow and big to build)

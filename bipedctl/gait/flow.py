@@ -42,18 +42,32 @@ class FeedforwardLaw:
         return bezier(cs.DM(self.alpha), self.phase(q))
 
 
+def rk4(f, x, h):
+    """The project's one explicit RK4 step, of ẋ = f(x, j) with j the stage (0–3; the closed
+    loop evaluates its feedback about the reference's own stage points). Numeric or symbolic
+    x. Returns (x_next, the stage points z_j, the slopes k_j). The gait NLP's implicit stage
+    accelerations and the map's tangent recursion are this step's collocation form and its
+    derivative."""
+    z1 = x
+    k1 = f(z1, 0)
+    z2 = x + h / 2 * k1
+    k2 = f(z2, 1)
+    z3 = x + h / 2 * k2
+    k3 = f(z3, 2)
+    z4 = x + h * k3
+    k4 = f(z4, 3)
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), (z1, z2, z3, z4), (k1, k2, k3, k4)
+
+
 def rk4_step(f, x, h):
-    k1 = f(x)
-    k2 = f(x + h / 2 * k1)
-    k3 = f(x + h / 2 * k2)
-    k4 = f(x + h * k3)
-    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    """x after one RK4 step of ẋ = f(x)."""
+    return rk4(lambda xs, _: f(xs), x, h)[0]
 
 
 def feedforward_rhs(model: RobotModel, stance: str, law: FeedforwardLaw, du=0):
     """ẋ = f_s(x) + g_s(x)(u*(θ) + du), du a constant torque offset (0 by default)."""
     n = model.n
-    fd = model[f"forward_dynamics_{stance}"]
+    fd = model.pinned(stance).forward_dynamics
 
     def f(x):
         return cs.vertcat(x[n:], fd(x[:n], x[n:], law(x[:n]) + du))

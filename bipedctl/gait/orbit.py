@@ -33,6 +33,22 @@ class PhaseOrbit:
         return self.law.c @ self.nodes[:n]
 
 
+@dataclass
+class StepSolution:
+    """One stance phase of a solved gait on the production RK4 grid."""
+
+    stance: str
+    nodes: np.ndarray  # (2n, N+1)
+    T: float
+    alpha: np.ndarray  # u*(θ) Bézier coefficients
+    c: np.ndarray  # θ = c·q in this stance
+    theta_range: tuple[float, float]
+
+    @property
+    def law(self) -> FeedforwardLaw:
+        return FeedforwardLaw(self.alpha, self.c, self.theta_range)
+
+
 @dataclass(frozen=True)
 class LeftStep:
     """The left step of a free (non-mirrored) gait."""

@@ -13,6 +13,7 @@ from bipedctl.gait import cache_dir, load_gait, orbit_key
 from bipedctl.gait.optimize import phasing_vector, solve_gait, to_orbit
 from bipedctl.gait.orbit import Orbit
 from bipedctl.gait.scales import GaitScale, infeasible
+from bipedctl.gait.transcription import static_torque_problems
 from bipedctl.model.robot import RobotModel
 
 
@@ -44,7 +45,7 @@ def design_orbit(model: RobotModel, robot_path: Path, gait_path: Path,
         phasing_vector(model, spec)
     except ConfigError as exc:
         raise ConfigError(str(gait_path), exc.key_path, exc.message) from None
-    problems = infeasible(model, spec)  # in the robot's own units, before any solve
+    problems = infeasible(model, spec) + static_torque_problems(model, spec)  # before any solve
     if problems:
         raise ConfigError(str(gait_path), *problems[0], more=problems[1:])
     sol = solve_gait(model, spec, log=log, print_level=print_level)

@@ -77,12 +77,47 @@ def _link_motion(spec: RobotSpec, poses):
             [poses[lk.name].omega for lk in spec.links])
 
 
+@dataclass(frozen=True)
+class FloatingModel:
+    """The extended (floating-base) model in q_e = (base translations, q); CasADi Functions."""
+
+    mass_matrix: cs.Function  # q_e → M_e
+    bias: cs.Function  # (q_e, q̇_e) → h_e
+    energy: cs.Function  # (q_e, q̇_e) → (T, V)
+    feet: cs.Function  # q_e → (p_right, p_left)
+    foot_jacobians: cs.Function  # q_e → (J_right, J_left) = ∂p/∂q_e
+    com: cs.Function  # q_e → p_com
+    skeleton: cs.Function  # q_e → segments (3 × 2k, the stick figure's endpoints)
+
+
+@dataclass(frozen=True)
+class PinnedModel:
+    """One stance phase's model (1): the stance foot pinned at the world origin, the state
+    (q, q̇) in the pinned coordinates; CasADi Functions."""
+
+    stance: str
+    base: cs.Function  # (q, q̇) → (q_e, q̇_e): the floating-base state with this foot at 0
+    inverse_dynamics: cs.Function  # (q, q̇, q̈) → τ = M q̈ + h
+    mass_matrix: cs.Function  # q → M
+    bias: cs.Function  # (q, q̇) → h = C q̇ + G
+    energy: cs.Function  # (q, q̇) → (T, V)
+    com: cs.Function  # (q, q̇) → (p, v)
+    grf: cs.Function  # (q, q̇, q̈) → F, the ground reaction at the stance foot
+    feet: cs.Function  # (q, q̇) → (p_right, p_left, v_right, v_left)
+    swing_foot: cs.Function  # (q, q̇) → (p, v) of the other foot
+    forward_dynamics: cs.Function  # (q, q̇, u) → q̈
+    impact: cs.Function  # Δ ending this stance (45): (q, q̇⁻) → (q̇⁺, impulse, v_lifting_foot)
+
+
 @dataclass
 class RobotModel:
-    """Symbolic model of one robot spec; every member is a CasADi Function."""
+    """Symbolic model of one robot spec: the floating-base model, one pinned model per stance
+    (``pinned(stance)``) and the global variables ψ(q)."""
 
     spec: RobotSpec
-    fn: dict[str, cs.Function] = field(default_factory=dict)
+    floating: FloatingModel | None = None
+    stances: dict[str, PinnedModel] = field(default_factory=dict)
+    global_variables: cs.Function | None = None  # q → ψ, the absolute angles of spec links
 
     # ---- layout ---------------------------------------------------------
     @property
@@ -150,8 +185,9 @@ class RobotModel:
     def index(self, names: list[str]) -> list[int]:
         return [self.coordinates.index(c) for c in names]
 
-    def __getitem__(self, name: str) -> cs.Function:
-        return self.fn[name]
+    def pinned(self, stance: str) -> PinnedModel:
+        """The model of the stance phase with foot ``stance`` ("R" or "L") on the ground."""
+        return self.stances[stance]
 
 
 def build_model(spec: RobotSpec) -> RobotModel:
@@ -159,7 +195,8 @@ def build_model(spec: RobotSpec) -> RobotModel:
     model = RobotModel(spec)
     n, nt = model.n, model.n_translation
     ne = n + nt
-    fn = model.fn
+    ext: dict[str, cs.Function] = {}
+    pin: dict[str, dict[str, cs.Function]] = {s: {} for s in STANCES}
     tr_rows = [AXIS_INDEX[a] for a in spec.base.translation]
 
     # -- extended (floating-base) dynamics M_e, h_e -----------------------
@@ -169,21 +206,21 @@ def build_model(spec: RobotSpec) -> RobotModel:
     ide = virtual_work_inverse_dynamics(spec, *motion_e, qe, qde, qdde)
     Me = cs.jacobian(ide, qdde)
     he = cs.substitute(ide, qdde, cs.SX.zeros(ne))
-    fn["mass_matrix_ext"] = cs.Function("mass_matrix_ext", [qe], [cs.cse(Me)], ["qe"], ["M"])
-    fn["bias_ext"] = cs.Function("bias_ext", [qe, qde], [cs.cse(he)], ["qe", "qde"], ["h"])
-    fn["energy_ext"] = cs.Function("energy_ext", [qe, qde], [Te, Ve], ["qe", "qde"], ["T", "V"])
+    ext["mass_matrix"] = cs.Function("mass_matrix_ext", [qe], [cs.cse(Me)], ["qe"], ["M"])
+    ext["bias"] = cs.Function("bias_ext", [qe, qde], [cs.cse(he)], ["qe", "qde"], ["h"])
+    ext["energy"] = cs.Function("energy_ext", [qe, qde], [Te, Ve], ["qe", "qde"], ["T", "V"])
     feet_e = {s: poses[spec.feet[FOOT_OF[s]].link] for s in STANCES}
     foot_pos_e = {
         s: feet_e[s].origin + feet_e[s].rotation @ cs.DM(spec.feet[FOOT_OF[s]].point)
         for s in STANCES
     }
-    fn["feet_ext"] = cs.Function(
+    ext["feet"] = cs.Function(
         "feet_ext", [qe], [foot_pos_e["R"], foot_pos_e["L"]], ["qe"], ["p_right", "p_left"]
     )
-    fn["foot_jacobians_ext"] = cs.Function(
+    ext["foot_jacobians"] = cs.Function(
         "foot_jacobians_ext", [qe],
         [cs.jacobian(foot_pos_e["R"], qe), cs.jacobian(foot_pos_e["L"], qe)], ["qe"], ["J_right", "J_left"])
-    fn["com_ext"] = cs.Function("com_ext", [qe], [com_e], ["qe"], ["p_com"])
+    ext["com"] = cs.Function("com_ext", [qe], [com_e], ["qe"], ["p_com"])
     # stick figure: parent → child joint per link, shank → foot point, and the base link
     # drawn from its origin through twice its COM offset (the torso's top)
     segs = []
@@ -194,21 +231,21 @@ def build_model(spec: RobotSpec) -> RobotModel:
         segs += [start, end]
     for s in STANCES:
         segs += [feet_e[s].origin, foot_pos_e[s]]
-    fn["skeleton_ext"] = cs.Function("skeleton_ext", [qe], [cs.horzcat(*segs)], ["qe"], ["segments"])
+    ext["skeleton"] = cs.Function("skeleton_ext", [qe], [cs.horzcat(*segs)], ["qe"], ["segments"])
     psi = []
     for g in spec.global_variables:
         psi.append(euler_zyx(poses[g.link].rotation)[("yaw", "roll", "pitch").index(g.angle)])
     q = cs.SX.sym("q", n)
     qd, qdd = cs.SX.sym("qd", n), cs.SX.sym("qdd", n)
     psi_q = cs.substitute(cs.vertcat(*psi), qe, cs.vertcat(cs.SX.zeros(nt), q)) if psi else cs.SX(0, 1)
-    fn["global_variables"] = cs.Function("global_variables", [q], [psi_q], ["q"], ["psi"])
+    model.global_variables = cs.Function("global_variables", [q], [psi_q], ["q"], ["psi"])
 
     # -- pinned stance dynamics (foot s at the origin) -----------------------
     for s in STANCES:
         r = cs.substitute(foot_pos_e[s], qe, cs.vertcat(cs.SX.zeros(nt), q))
         qe_s = cs.vertcat(-r[tr_rows], q)  # base translation keeps the foot at 0
         qde_s = cs.jtimes(qe_s, q, qd)
-        fn[f"base_{s}"] = cs.Function(f"base_{s}", [q, qd], [qe_s, qde_s], ["q", "qd"], ["qe", "qde"])
+        pin[s]["base"] = cs.Function(f"base_{s}", [q, qd], [qe_s, qde_s], ["q", "qd"], ["qe", "qde"])
         T, V, com, pr, pl = cs.substitute([Te, Ve, com_e, foot_pos_e["R"], foot_pos_e["L"]],
                                           [cs.vertcat(qe, qde)], [cs.vertcat(qe_s, qde_s)])
         nl = len(spec.links)
@@ -217,33 +254,35 @@ def build_model(spec: RobotSpec) -> RobotModel:
         ids = virtual_work_inverse_dynamics(spec, moved[:nl], moved[nl:2 * nl], moved[2 * nl:], q, qd, qdd)
         M = cs.jacobian(ids, qdd)
         h = cs.substitute(ids, qdd, cs.SX.zeros(n))
-        fn[f"inverse_dynamics_{s}"] = cs.Function(
+        pin[s]["inverse_dynamics"] = cs.Function(
             f"inverse_dynamics_{s}", [q, qd, qdd], [cs.cse(ids)], ["q", "qd", "qdd"], ["tau"])
-        fn[f"mass_matrix_{s}"] = cs.Function(f"mass_matrix_{s}", [q], [cs.cse(M)], ["q"], ["M"])
-        fn[f"bias_{s}"] = cs.Function(f"bias_{s}", [q, qd], [cs.cse(h)], ["q", "qd"], ["h"])
-        fn[f"energy_{s}"] = cs.Function(f"energy_{s}", [q, qd], [T, V], ["q", "qd"], ["T", "V"])
+        pin[s]["mass_matrix"] = cs.Function(f"mass_matrix_{s}", [q], [cs.cse(M)], ["q"], ["M"])
+        pin[s]["bias"] = cs.Function(f"bias_{s}", [q, qd], [cs.cse(h)], ["q", "qd"], ["h"])
+        pin[s]["energy"] = cs.Function(f"energy_{s}", [q, qd], [T, V], ["q", "qd"], ["T", "V"])
         vcom = cs.jtimes(com, q, qd)
         acom = cs.jtimes(vcom, q, qd) + cs.jtimes(vcom, qd, qdd)
         grf = model.total_mass * (acom + cs.DM([0, 0, spec.gravity]))
-        fn[f"com_{s}"] = cs.Function(f"com_{s}", [q, qd], [com, vcom], ["q", "qd"], ["p", "v"])
-        fn[f"grf_{s}"] = cs.Function(f"grf_{s}", [q, qd, qdd], [cs.cse(grf)], ["q", "qd", "qdd"], ["F"])
-        fn[f"feet_{s}"] = cs.Function(
+        pin[s]["com"] = cs.Function(f"com_{s}", [q, qd], [com, vcom], ["q", "qd"], ["p", "v"])
+        pin[s]["grf"] = cs.Function(f"grf_{s}", [q, qd, qdd], [cs.cse(grf)], ["q", "qd", "qdd"], ["F"])
+        pin[s]["feet"] = cs.Function(
             f"feet_{s}", [q, qd], [pr, pl, cs.jtimes(pr, q, qd), cs.jtimes(pl, q, qd)],
             ["q", "qd"], ["p_right", "p_left", "v_right", "v_left"])
+        p_sw, v_sw = (pl, cs.jtimes(pl, q, qd)) if s == "R" else (pr, cs.jtimes(pr, q, qd))
+        pin[s]["swing_foot"] = cs.Function(f"swing_foot_{s}", [q, qd], [p_sw, v_sw], ["q", "qd"], ["p", "v"])
 
     # -- forward dynamics and impacts through a linear solve (MX) -------------
     Bm = cs.DM(model.input_matrix)
     qm, qdm, um = cs.MX.sym("q", n), cs.MX.sym("qd", n), cs.MX.sym("u", len(spec.actuators))
     for s in STANCES:
-        qddm = cs.solve(fn[f"mass_matrix_{s}"](qm), Bm @ um - fn[f"bias_{s}"](qm, qdm))
-        fn[f"forward_dynamics_{s}"] = cs.Function(
+        qddm = cs.solve(pin[s]["mass_matrix"](qm), Bm @ um - pin[s]["bias"](qm, qdm))
+        pin[s]["forward_dynamics"] = cs.Function(
             f"forward_dynamics_{s}", [qm, qdm, um], [qddm], ["q", "qd", "u"], ["qdd"])
     Jfoot = {s: cs.Function(f"Jfoot_{s}", [qe], [cs.jacobian(foot_pos_e[s][tr_rows], qe)])
              for s in STANCES}
     for s in STANCES:  # impact ending stance s: the other foot strikes
         new = OTHER[s]
-        qe_m, qde_m = fn[f"base_{s}"](qm, qdm)
-        Mem = fn["mass_matrix_ext"](qe_m)
+        qe_m, qde_m = pin[s]["base"](qm, qdm)
+        Mem = ext["mass_matrix"](qe_m)
         J = Jfoot[new](qe_m)
         kkt = cs.vertcat(cs.horzcat(Mem, -J.T), cs.horzcat(J, cs.MX.zeros(nt, nt)))
         sol = cs.solve(kkt, cs.vertcat(Mem @ qde_m, cs.MX.zeros(nt)))
@@ -253,7 +292,9 @@ def build_model(spec: RobotSpec) -> RobotModel:
             impulse[row] = sol[ne + i]
         v_old = cs.jacobian(foot_pos_e[s], qe)
         v_old = cs.Function("v_old", [qe], [v_old])(qe_m) @ qde_p
-        fn[f"impact_{s}{new}"] = cs.Function(
+        pin[s]["impact"] = cs.Function(
             f"impact_{s}{new}", [qm, qdm], [qde_p[nt:], impulse, v_old],
             ["q", "qd_minus"], ["qd_plus", "impulse", "v_lifting_foot"])
+    model.floating = FloatingModel(**ext)
+    model.stances = {s: PinnedModel(stance=s, **pin[s]) for s in STANCES}
     return model

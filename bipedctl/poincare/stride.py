@@ -27,8 +27,9 @@ from scipy.optimize import brentq
 
 from bipedctl.bmi.linear import Linearization
 from bipedctl.control.layout import ControllerLayout
+from bipedctl.gait.flow import rk4
 from bipedctl.gait.orbit import Orbit, PhaseOrbit
-from bipedctl.model.robot import OTHER, RobotModel
+from bipedctl.model.robot import RobotModel
 
 
 class FlowDiverged(ValueError):
@@ -56,7 +57,7 @@ def _stage_functions(model: RobotModel, phase: PhaseOrbit, rate: str) -> tuple[c
     q, v = cs.MX.sym("q", n), cs.MX.sym("v", n)
     x = cs.vertcat(q, v)
     u = cs.MX.sym("u", len(model.actuators))
-    fd = model[f"forward_dynamics_{s}"]
+    fd = model.pinned(s).forward_dynamics
     f_u = cs.Function("f_u", [x, u], [cs.vertcat(v, fd(q, v, u))])
     f = f_u(x, law(q))
     F0 = cs.jacobian(f, x)
@@ -64,7 +65,7 @@ def _stage_functions(model: RobotModel, phase: PhaseOrbit, rate: str) -> tuple[c
     G = cs.substitute(G, u, law(q))
     a = f[n:]
     th_d, th_dd = cs.dot(c, v), cs.dot(c, a)
-    psi = model["global_variables"](q)
+    psi = model.global_variables(q)
     Jp = cs.jacobian(psi, q)
     Jpv_q = cs.jacobian(Jp @ v, q)
     psi_d, psi_dd = Jp @ v, Jp @ a + Jpv_q @ v
@@ -97,24 +98,20 @@ class StancePhase:
         self.ff = lambda x: _np(self._ff(x)[0]).ravel()
         z = np.zeros((N, 4, 2 * n))
         data = {k: [] for k in ("F0", "G", "E", "Ed")}
+
+        def stage(x, _):  # the feedforward slope, keeping the stage's linearization data
+            out = self._ff(x)
+            for key, val in zip(("F0", "G", "E", "Ed"), out[1:], strict=True):
+                data[key].append(_np(val))
+            return _np(out[0]).ravel()
         for k in range(N):
-            xk = phase.nodes[:, k]
-            fz: list[np.ndarray] = []
-            for j, (frac, prev) in enumerate(((0.0, -1), (0.5, 0), (0.5, 1), (1.0, 2))):
-                z[k, j] = xk if prev < 0 else xk + frac * h * fz[prev]
-                out = self._ff(z[k, j])
-                fz.append(None)
-                fz[j] = _np(out[0]).ravel()
-                for key, val in zip(("F0", "G", "E", "Ed"), out[1:], strict=True):
-                    data[key].append(_np(val))
+            z[k] = np.array(rk4(stage, phase.nodes[:, k], h)[1])
         self.z = z
         shape = (N, 4)
         self.F0, self.G, self.E, self.Ed = (np.array(data[k]).reshape(shape + data[k][0].shape)
                                             for k in ("F0", "G", "E", "Ed"))
-        swing = "left" if self.stance == "R" else "right"
         xs = cs.MX.sym("x", 2 * n)
-        feet = model[f"feet_{self.stance}"](xs[:n], xs[n:])
-        height = feet[1 if swing == "left" else 0][2]
+        height = model.pinned(self.stance).swing_foot(xs[:n], xs[n:])[0][2]
         self.guard = cs.Function("guard", [xs], [height, cs.gradient(height, xs)])
         self.end = phase.nodes[:, -1]
         self.v_end = self._end_velocity()
@@ -144,11 +141,7 @@ class StancePhase:
     def _end_velocity(self) -> np.ndarray:
         """v = ∂x_end/∂τ of the last RK4 step at τ = h, feedforward (exact for the map)."""
         h, F = self.phase.h, self.F0[-1]
-        x = self.phase.nodes[:, -2]
-        k1 = self.ff(x)
-        k2 = self.ff(x + h / 2 * k1)
-        k3 = self.ff(x + h / 2 * k2)
-        k4 = self.ff(x + h * k3)
+        _, _, (k1, k2, k3, k4) = rk4(lambda xs, _: self.ff(xs), self.phase.nodes[:, -2], h)
         dk2 = F[1] @ (k1 / 2)
         dk3 = F[2] @ (k2 / 2 + h / 2 * dk2)
         dk4 = F[3] @ (k3 + h * dk3)
@@ -199,11 +192,8 @@ class StancePhase:
             raise FlowDiverged(f"the {self.stance}-stance flow diverged (non-finite state before the guard)")
         xr = self.phase.nodes[:, N - 1]
 
-        def last(tau):
-            k1 = self.ff(xr)
-            k2 = self.ff(xr + tau / 2 * k1)
-            k3 = self.ff(xr + tau / 2 * k2)
-            zr = np.array([xr, xr + tau / 2 * k1, xr + tau / 2 * k2, xr + tau * k3])
+        def last(tau):  # the reference's stage points of a step of length tau
+            zr = np.array(rk4(lambda xs, _: self.ff(xs), xr, tau)[1])
             return self._step(x, tau, zr, U[N - 1])
 
         height = lambda tau: float(self.guard(last(tau))[0])  # noqa: E731
@@ -218,12 +208,7 @@ class StancePhase:
         return last(tau), (N - 1) * h + tau
 
     def _step(self, x, h, z, U):
-        f = lambda xs, j: _np(self._fcl(xs, z[j], U[j])).ravel()  # noqa: E731
-        k1 = f(x, 0)
-        k2 = f(x + h / 2 * k1, 1)
-        k3 = f(x + h / 2 * k2, 2)
-        k4 = f(x + h * k3, 3)
-        return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return rk4(lambda xs, j: _np(self._fcl(xs, z[j], U[j])).ravel(), x, h)[0]
 
 
 @dataclass
@@ -250,7 +235,7 @@ class PoincarePlant:
         self.impact_jac = {}
         for s in ("R", "L"):
             x = cs.MX.sym("x", 2 * n)
-            xp = cs.vertcat(x[:n], m[f"impact_{s}{OTHER[s]}"](x[:n], x[n:])[0])
+            xp = cs.vertcat(x[:n], m.pinned(s).impact(x[:n], x[n:])[0])
             self.impact_jac[s] = cs.Function("Dimpact", [x], [xp, cs.jacobian(xp, x)])
         self.x_star = self.orbit.x_star
         self.heading = self._invariant_heading()
@@ -262,7 +247,7 @@ class PoincarePlant:
             self.C_full = np.eye(2 * n)
         elif self.output == "com_velocity":
             x = cs.MX.sym("x", 2 * n)
-            vcom = m["com_R"](x[:n], x[n:])[1]
+            vcom = m.pinned("R").com(x[:n], x[n:])[1]
             self.C_full = _np(cs.Function("C", [x], [cs.jacobian(vcom, x)])(self.x_star))
         else:
             raise ValueError(f"unknown output {self.output!r}")

@@ -24,7 +24,7 @@ def stick_figure_frames(model: RobotModel, result: SimulationResult, fps: float 
     qe_all = qe_all[:, keep]
     t = np.arange(t_all[0], min(t_all[-1], t_all[0] + seconds), 1 / fps)
     qe = np.array([np.interp(t, t_all, row) for row in qe_all])
-    skel = model["skeleton_ext"]
+    skel = model.floating.skeleton
     return t, np.array([np.array(skel(qe[:, k])) for k in range(len(t))])
 
 

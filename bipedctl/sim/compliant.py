@@ -59,17 +59,17 @@ class CompliantSimulator:
         stance = cs.MX.sym("left_stance")  # 0: right-stance law, 1: left-stance law
         x = cs.vertcat(qe[nt:], qde[nt:])
         u = cs.if_else(stance < 0.5, laws["R"](x), laws["L"](x))
-        feet = m["feet_ext"](qe)
-        jac = m["foot_jacobians_ext"](qe)
+        feet = m.floating.feet(qe)
+        jac = m.floating.foot_jacobians(qe)
         Se = np.zeros((ne, len(m.actuators)))
         Se[nt:] = m.input_matrix
-        gen, zds, fns = cs.DM(Se) @ u - m["bias_ext"](qe, qde), [], []
+        gen, zds, fns = cs.DM(Se) @ u - m.floating.bias(qe, qde), [], []
         for k in range(2):  # right, left
             F, zd = contact_force(c, feet[k], jac[k] @ qde, z[2 * k: 2 * k + 2])
             gen += jac[k].T @ F
             zds.append(zd)
             fns.append(F[2])
-        qdd = cs.solve(m["mass_matrix_ext"](qe), gen)
+        qdd = cs.solve(m.floating.mass_matrix(qe), gen)
         ode = cs.vertcat(qde, qdd, *zds)
         self.control_period = c.control_period
         k_per = max(1, round(chunk / c.control_period))
@@ -77,21 +77,21 @@ class CompliantSimulator:
         self.chunk = float(grid[-1])
         opts = {"abstol": c.atol, "reltol": c.rtol, "max_num_steps": 100000}
         self.F = cs.integrator("compliant", "cvodes", {"x": X, "p": stance, "ode": ode}, 0.0, grid, opts)
-        vcom = cs.jacobian(m["com_ext"](qe), X) @ cs.vertcat(qde, cs.MX.zeros(ne + 4))
+        vcom = cs.jacobian(m.floating.com(qe), X) @ cs.vertcat(qde, cs.MX.zeros(ne + 4))
         # per grid point: F_n right, F_n left, base height, penetration; COM velocity
         pen = cs.fmax(0, -cs.fmin(feet[0][2], feet[1][2]))
         self.monitor = cs.Function("monitor", [X], [cs.vertcat(fns[0], fns[1], qe[nt - 1], pen), vcom]
                                    ).map(k_per)
         self.mid_state = section_state(orbit)  # the samples' section: mid left stance
         qs = cs.MX.sym("qe", ne)
-        self._left_height = cs.Function("left_height", [qs], [m["feet_ext"](qs)[1][2]])
-        self.v_mid = np.array(m["com_L"](self.mid_state[:n], self.mid_state[n:])[1]).ravel()
+        self._left_height = cs.Function("left_height", [qs], [m.floating.feet(qs)[1][2]])
+        self.v_mid = np.array(m.pinned("L").com(self.mid_state[:n], self.mid_state[n:])[1]).ravel()
 
     def initial_state(self, x0: np.ndarray) -> np.ndarray:
         """x0 on S_{R→L} (pinned, right foot at the origin) lowered by the static penetration
         of the whole weight on one foot; bristles relaxed."""
         n, nt = self.n, self.nt
-        qe, qde = (np.array(a).ravel() for a in self.model["base_R"](x0[:n], x0[n:]))
+        qe, qde = (np.array(a).ravel() for a in self.model.pinned("R").base(x0[:n], x0[n:]))
         c = self.contact
         qe[nt - 1] -= (self.weight / c.stiffness) ** (1 / c.exponent)
         return np.concatenate([qe, qde, np.zeros(4)])

@@ -24,13 +24,13 @@ def _reference_data(model: RobotModel, ph, velocities: bool, refine: int = 16, p
     steps) the references continue as second-order Taylor polynomials."""
     n = model.n
     q, v, a = cs.MX.sym("q", n), cs.MX.sym("v", n), cs.MX.sym("a", n)
-    psi = model["global_variables"](q)
+    psi = model.global_variables(q)
     Jp = cs.jacobian(psi, q)
     psi_d = Jp @ v
     psi_dd = Jp @ a + cs.jacobian(psi_d, q) @ v
     c = cs.DM(ph.law.c)
     u = ph.law(q)
-    acc = model[f"forward_dynamics_{ph.stance}"](q, v, u)
+    acc = model.pinned(ph.stance).forward_dynamics(q, v, u)
     f = cs.Function("signals", [q, v], [cs.vertcat(q, psi), cs.vertcat(v, cs.substitute(psi_d, a, acc)),
                                         cs.vertcat(acc, cs.substitute(psi_dd, a, acc)),
                                         cs.dot(c, v), cs.dot(c, acc)])
@@ -74,7 +74,7 @@ class PhaseLaw:
         ph = orbit.phase(stance)
         n, ng = model.n, len(model.global_variable_names)
         q, v = cs.MX.sym("q", n), cs.MX.sym("v", n)
-        psi_q = model["global_variables"](q)
+        psi_q = model.global_variables(q)
         psi_v_q = cs.jtimes(psi_q, q, v) if ng else psi_q
         ext, data = _reference_data(model, ph, layout.family == "state_feedback")
         spline = cs.interpolant(f"desired_{stance}", "bspline", [ext], data.ravel(order="C"))

@@ -62,13 +62,13 @@ class MujocoSimulator:
         self.x_star = orbit.x_star
         self.mid_state = section_state(orbit)
         qe, qde = cs.MX.sym("qe", self.ne), cs.MX.sym("qde", self.ne)
-        self._vcom = Buffered(cs.Function("vcom", [qe, qde], [cs.jtimes(model["com_ext"](qe), qe, qde)]))
+        self._vcom = Buffered(cs.Function("vcom", [qe, qde], [cs.jtimes(model.floating.com(qe), qe, qde)]))
         self.v_mid = self._vcom(*self._extended_mid())[0]
         self._force = np.zeros(6)
 
     def _extended_mid(self):
         x = self.mid_state
-        qe, qde = (np.array(a).ravel() for a in self.model["base_L"](x[: self.n], x[self.n:]))
+        qe, qde = (np.array(a).ravel() for a in self.model.pinned("L").base(x[: self.n], x[self.n:]))
         return qe, qde
 
     # -- state maps -----------------------------------------------------------------------
@@ -89,7 +89,7 @@ class MujocoSimulator:
 
     def initial_state(self, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """x0 on S_{R→L} (right foot point on the ground at the origin) in extended coordinates."""
-        qe, qde = (np.array(a).ravel() for a in self.model["base_R"](x0[: self.n], x0[self.n:]))
+        qe, qde = (np.array(a).ravel() for a in self.model.pinned("R").base(x0[: self.n], x0[self.n:]))
         return qe, qde
 
     def place(self, x0: np.ndarray) -> None:

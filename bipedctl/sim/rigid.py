@@ -67,7 +67,7 @@ def hip_height_limit(model: RobotModel, orbit: Orbit, fraction: float = 0.8) -> 
     below it the robot is falling (an absolute limit caught the 3D biped only after its state
     had blown up)."""
     nt = model.n_translation
-    heights = [float(model[f"base_{s}"](x[: model.n], x[model.n:])[0][nt - 1])
+    heights = [float(model.pinned(s).base(x[: model.n], x[model.n:])[0][nt - 1])
                for s in ("R", "L") for x in orbit.phase(s).nodes.T]
     return fraction * min(heights)
 
@@ -99,14 +99,14 @@ class RigidSimulator:
         for s in ("R", "L"):  # one call: closed-loop q̈, ground reaction force, swing foot height
             x = cs.MX.sym("x", 2 * model.n)
             q, v = x[: model.n], x[model.n:]
-            qdd = model[f"forward_dynamics_{s}"](q, v, self.laws[s].fn(x))
-            swing_z = model[f"feet_{s}"](q, v)[1 if s == "R" else 0][2]
-            dyn = cs.Function(f"dyn_{s}", [x], [qdd, model[f"grf_{s}"](q, v, qdd), swing_z])
+            qdd = model.pinned(s).forward_dynamics(q, v, self.laws[s].fn(x))
+            swing_z = model.pinned(s).swing_foot(q, v)[0][2]
+            dyn = cs.Function(f"dyn_{s}", [x], [qdd, model.pinned(s).grf(q, v, qdd), swing_z])
             self._dyn[s] = Buffered(compiled(dyn) if compile else dyn)
 
     def _vcom(self, s, x):
         n = self.model.n
-        return np.array(self.model[f"com_{s}"](x[:n], x[n:])[1]).ravel()
+        return np.array(self.model.pinned(s).com(x[:n], x[n:])[1]).ravel()
 
     def _phase(self, s: str, x0: np.ndarray):
         m, n = self.model, self.model.n
@@ -137,7 +137,7 @@ class RigidSimulator:
             return self.friction * F[2] - float(np.hypot(F[0], F[1]))
 
         def low(_t, x):  # hip (torso origin) height above the stance foot
-            qe = np.array(m[f"base_{s}"](x[:n], x[n:])[0]).ravel()
+            qe = np.array(m.pinned(s).base(x[:n], x[n:])[0]).ravel()
             return float(qe[m.n_translation - 1]) - self.min_hip_height
 
         guard.terminal, guard.direction = True, -1
@@ -185,7 +185,7 @@ class RigidSimulator:
         foot = np.zeros(3)  # world position of the current stance foot
         for k in range(steps):
             new = OTHER[s]
-            qd_plus, _, v_lift = (np.array(a).ravel() for a in m[f"impact_{s}{new}"](x[:n], x[n:]))
+            qd_plus, _, v_lift = (np.array(a).ravel() for a in m.pinned(s).impact(x[:n], x[n:]))
             if v_lift[2] < 0:
                 reason = "fell: trailing foot pushed into the ground after impact"
                 break
@@ -202,7 +202,7 @@ class RigidSimulator:
                 reason = why
                 break
             x = sol.y_events[0][0]
-            foot = foot + np.array(m[f"feet_{new}"](x[:n], x[n:])[0 if new == "L" else 1]).ravel()
+            foot = foot + np.array(m.pinned(new).swing_foot(x[:n], x[n:])[0]).ravel()
             s, done = new, k + 1
             if s == "R":
                 samples.append(x.copy())
@@ -217,6 +217,6 @@ class RigidSimulator:
     def _base_world(self, s: str, y: np.ndarray, foot: np.ndarray) -> np.ndarray:
         n, m = self.model.n, self.model
         rows = [AXIS_INDEX[a] for a in m.spec.base.translation]
-        tr = np.column_stack([np.array(m[f"base_{s}"](y[:n, k], y[n:, k])[0]).ravel()[: m.n_translation]
+        tr = np.column_stack([np.array(m.pinned(s).base(y[:n, k], y[n:, k])[0]).ravel()[: m.n_translation]
                               for k in range(y.shape[1])])
         return tr + foot[rows, None]
