@@ -87,6 +87,10 @@ def test_design_exp_then_h2_through_the_cli(cache, tmp_path):
     assert gain["value"] >= rho ** gain["stride"] and gain["stride"] >= 1
     every = an_rep["all_eigenvalues"]  # all of A's eigenvalues, the first of modulus ρ
     assert len(every) == an_rep["dimension"] and np.hypot(*every[0]) == pytest.approx(rho, rel=1e-9)
+    # the fixed-grid RK4 map against the adaptive simulator: one stride from x* differs by the
+    # RK4 error (not zero: two integrations), and the continuous loop's fixed point is near x*
+    gap = an_rep["map_simulator_gap"]
+    assert 1e-10 < gap["one_stride"] < 1e-5 and gap["fixed_point_offset"] < 1e-4
     ctrl = yaml.safe_load((exp_dir / "controller.yaml").read_text())
     assert set(ctrl["subsystems"]) == {"human", "prosthesis"}
 

@@ -30,6 +30,28 @@ def eigen_table(title: str, ev: Evaluation) -> Table:
     return t
 
 
+def map_simulator_gap(st: Study, orbit, plant, lin, rtol: float = 1e-10) -> dict:
+    """The production map P is RK4 on a fixed grid; the rigid simulator integrates the same
+    closed loop adaptively. One stride from x* gives their difference g = P_sim(x*) − x*
+    (P(x*) = x*), the RK4 truncation error, O(h⁴); a stable walk in the simulator settles
+    at its own fixed point, (I − A)⁻¹ g from x* to first order: the floor of the
+    simulator's distance to x*."""
+    from bipedctl.sim import RigidSimulator
+
+    t0 = time.perf_counter()
+    walk = RigidSimulator(st.model, orbit, st.layout, st.layout.xi0, rtol=rtol).run(steps=2)
+    out = {"one_stride": None, "fixed_point_offset": None, "simulator_rtol": rtol,
+           "steps_per_phase": orbit.phase("R").steps, "seconds": None}
+    if walk.fell or len(walk.samples) < 2:
+        return out | {"reason": walk.reason}
+    g = walk.samples[1] - orbit.x_star
+    out["one_stride"] = float(np.abs(g).max())
+    if max(abs(np.linalg.eigvals(lin.A))) < 1:
+        offset = np.linalg.solve(np.eye(lin.n) - lin.A, plant.chart_coordinates(g))
+        out["fixed_point_offset"] = float(np.linalg.norm(offset))
+    return out | {"seconds": time.perf_counter() - t0}
+
+
 @handles_bad_input
 def analyze(study: StudyArg = None,
             controller: Annotated[Path | None, typer.Option(help="Controller YAML (e.g. a design's).")] = None,
@@ -45,18 +67,24 @@ def analyze(study: StudyArg = None,
     residual = float(np.abs(plant.stride(orbit.x_star, st.layout.xi0) - orbit.x_star).max())
     ev = Evaluation.of(lin)
     gain, k_gain = peak_gain(plant.in_section_chart(lin.A))
+    gap = map_simulator_gap(st, orbit, plant, lin)
     console.print(eigen_table(f"{st.spec.name}: dominant eigenvalues of A(ξ)", ev))
     console.print(f"ρ(A) = {ev.spectral_radius:.5f}, ‖T_dc‖_H2 = {ev.h2_norm:.5g}, "
                   f"fixed-point residual ‖P(x*) − x*‖∞ = {residual:.2e}, "
                   f"peak gain max_k ‖A^k‖ = {gain:.4g} (k = {k_gain}, state units), "
                   f"A: {lin.A.shape}, {lin.p} free parameters; "
                   f"sensitivities in {t2 - t1:.2f} s")
+    console.print(f"map against the adaptive rigid simulator: one stride from x* differs by "
+                  f"{gap['one_stride']:.2e} (∞-norm), the continuous loop's fixed point is "
+                  + (f"{gap['fixed_point_offset']:.2e} from x* (balanced chart)"
+                     if gap["fixed_point_offset"] is not None else "not attracting (ρ ≥ 1)")
+                  + f": the RK4 error of the {gap['steps_per_phase']}-step grid")
     out.mkdir(parents=True, exist_ok=True)
     eigenvalue_plot(out / "eigenvalues.png", {"A(ξ)": np.linalg.eigvals(lin.A)})
     write_json(out / "report.json", {
         "study": st.spec.name, "initial": ev.__dict__, "fixed_point_residual": residual,
         "peak_gain": {"value": gain, "stride": k_gain, "chart": "orthonormal basis of S, state units"},
-        "dimension": lin.A.shape[0], "free_parameters": int(lin.p),
+        "dimension": lin.A.shape[0], "free_parameters": int(lin.p), "map_simulator_gap": gap,
         "grid": plant.grid_check(st.layout.xi0) | {"refined": orbit.metrics.get("refined", 1),
                                                    "steps_per_phase": orbit.phase("R").steps},
         "all_eigenvalues": [[float(z.real), float(z.imag)]  # every eigenvalue of A, by decreasing |λ|
