@@ -92,3 +92,35 @@ def test_3d_free_gait_is_a_fixed_point_for_any_controller():
     for _ in range(3):
         xi = st.layout.xi0 + 0.05 * rng.normal(size=st.layout.xi0.shape)
         assert np.abs(plant.stride(orbit.x_star, xi) - orbit.x_star).max() < 1e-7
+
+
+def test_a_robot_that_is_not_mirror_symmetric_gets_a_free_gait(tmp_path, monkeypatch):
+    """1% more mass in one thigh: the dynamics are no longer mirror images (found from the
+    model, not the names), so a symmetric gait spec is designed as a free gait, with a message."""
+    import yaml
+
+    import bipedctl.gait.service as service
+    from bipedctl.model import build_model, load_robot
+    from bipedctl.model.mirror import mirror_asymmetry
+
+    robot = yaml.safe_load(config_path("robots", "biped2d").read_text())
+    robot["links"][3]["mass"] *= 1.01  # one leg's thigh
+    (tmp_path / "robot.yaml").write_text(yaml.safe_dump(robot))
+    gait = yaml.safe_load(config_path("gaits", "biped2d-0.6").read_text()) | {"robot": "robot.yaml"}
+    (tmp_path / "gait.yaml").write_text(yaml.safe_dump(gait))
+    model = build_model(load_robot(tmp_path / "robot.yaml"))
+    assert mirror_asymmetry(build_model(load_robot(config_path("robots", "biped2d")))) < 1e-12
+    assert mirror_asymmetry(model) > 1e-4
+
+    class Solved(Exception):
+        pass
+
+    def solve(model, spec, **_):
+        raise Solved(spec)
+
+    monkeypatch.setattr(service, "solve_gait", solve)
+    said = []
+    with pytest.raises(Solved) as got:
+        service.design_orbit(model, tmp_path / "robot.yaml", tmp_path / "gait.yaml", log=said.append)
+    assert got.value.args[0].symmetric is False
+    assert any("not mirror symmetric" in s and "free gait" in s for s in said)

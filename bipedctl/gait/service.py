@@ -14,7 +14,10 @@ from bipedctl.gait.optimize import phasing_vector, solve_gait, to_orbit
 from bipedctl.gait.orbit import Orbit
 from bipedctl.gait.scales import GaitScale, infeasible
 from bipedctl.gait.transcription import static_torque_problems
+from bipedctl.model.mirror import mirror_asymmetry
 from bipedctl.model.robot import RobotModel
+
+MIRROR_TOL = 1e-9  # relative; above it a symmetric gait becomes a free one
 
 
 class GaitFailed(RuntimeError):
@@ -48,10 +51,17 @@ def design_orbit(model: RobotModel, robot_path: Path, gait_path: Path,
     problems = infeasible(model, spec) + static_torque_problems(model, spec)  # before any solve
     if problems:
         raise ConfigError(str(gait_path), *problems[0], more=problems[1:])
+    asymmetry = mirror_asymmetry(model)
+    if spec.symmetric and asymmetry > MIRROR_TOL:  # a mirrored left step would not be the robot's
+        if log:
+            log(f"the robot is not mirror symmetric (mirrored left and right dynamics differ by "
+                f"{asymmetry:.1e}, relative): designing a free gait, both steps, instead of a symmetric one")
+        spec = spec.model_copy(update={"symmetric": False})
     sol = solve_gait(model, spec, log=log, print_level=print_level)
     orbit = to_orbit(model, sol, {"key": orbit_key(robot_path, gait_path),
                                   "robot": spec_hash(robot_path), "gait": spec_hash(gait_path)})
     orbit.metrics["settings"] = GaitScale.of(model).resolved(spec).model_dump()  # the values used
+    orbit.metrics["mirror_asymmetry"] = asymmetry
     why = gait_is_valid(orbit, spec.fixed_point_tol)
     if why:
         raise GaitFailed(why, orbit)
