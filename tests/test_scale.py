@@ -65,3 +65,38 @@ def test_quarter_size_planar_biped_is_the_same_dimensionless_robot(tmp_path, stu
     assert res.status == "converged" and len(res.iterations) == len(ref.iterations)
     assert res.final.spectral_radius == pytest.approx(ref.final.spectral_radius, rel=1e-6)
     np.testing.assert_allclose(res.xi, ref.xi, atol=1e-5)  # ξ is dimensionless (output_pd: H)
+
+
+def test_default_contact_is_the_same_dimensionless_ground_for_a_quarter_size_biped(tmp_path, study, orbit):
+    """With every contact field open, the small robot's ground is the human's in its own
+    units (stiffness ∝ m g / L^e, damping and σ1 ∝ 1/√(gL), σ0 ∝ 1/L, periods ∝ √(L/g)), so
+    its compliant walk is the full-size walk rescaled: the same angles, rates / √S, per stride."""
+    import dataclasses
+
+    from bipedctl.cli.study import Study
+    from bipedctl.config.contact import ContactSpec, MujocoContactSpec
+    from bipedctl.model.units import in_robot_units
+    from bipedctl.sim import CompliantSimulator
+
+    _scaled_files(tmp_path, "biped2d", "biped2d-0.6", "biped2d")
+    small = Study.open(tmp_path / "study.yaml")
+    big_c, small_c = (in_robot_units(ContactSpec(), s.model.spec) for s in (study, small))
+    assert big_c == in_robot_units(ContactSpec(), study.model.spec) and big_c.stiffness == 1e7
+    penetration = [(s.model.total_mass * s.model.spec.gravity / c.stiffness) ** (1 / c.exponent)
+                   for s, c in ((study, big_c), (small, small_c))]
+    assert penetration[1] == pytest.approx(S * penetration[0], rel=1e-9)
+    assert small_c.control_period == pytest.approx(S**0.5 * big_c.control_period, rel=1e-9)
+    assert in_robot_units(MujocoContactSpec(), small.model.spec).foot_radius == pytest.approx(S * 0.01)
+    assert in_robot_units(ContactSpec(stiffness=3e5), small.model.spec).stiffness == 3e5  # given: kept
+
+    n, time = study.model.n, S**0.5
+    nodes = orbit.nodes.copy()
+    nodes[n:] /= time
+    o = dataclasses.replace(orbit, nodes=nodes, T=orbit.T * time, alpha=orbit.alpha * S**4)
+    tight = {"rtol": 1e-9, "atol": 1e-11}
+    walks = [CompliantSimulator(s.model, orb, s.layout, s.layout.xi0, ContactSpec(**tight)).run(steps=4)
+             for s, orb in ((study, orbit), (small, o))]
+    assert walks[0].steps == walks[1].steps == 4
+    big, little = walks[0].samples, walks[1].samples.copy()
+    little[:, n:] *= time  # the small robot's rates in the big one's units
+    np.testing.assert_allclose(little, big, atol=1e-6)

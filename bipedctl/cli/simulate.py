@@ -17,6 +17,8 @@ from bipedctl.config.contact import CONTACT_SPECS, MujocoContactSpec
 from bipedctl.config.errors import ConfigError
 from bipedctl.config.loader import load_spec
 from bipedctl.gait import load_gait
+from bipedctl.model.legs import RobotScale
+from bipedctl.model.units import in_robot_units
 from bipedctl.parallel import parallel_map
 from bipedctl.report.animation import stick_figure_gif
 from bipedctl.report.meta import provenance
@@ -98,7 +100,9 @@ def simulate(study: StudyArg = None,
              model: Annotated[str, typer.Option(help="rigid (impacts), compliant (LuGre ground) or mujoco.")] = "rigid",
              contact: Annotated[Path | None, typer.Option(help="Contact YAML for --model compliant/mujoco.")] = None,
              steps: Annotated[int, typer.Option(min=2)] = 100,
-             perturb: Annotated[float, typer.Option(help="Std of the initial velocity perturbation.")] = 0.01,
+             perturb: Annotated[float | None, typer.Option(
+                 help="Std of the initial velocity perturbation [rad/s] (default: 0.01 for the shipped "
+                      "human, in the robot's own √(g/L)).")] = None,
              disturbance: Annotated[float, typer.Option(help="Std of d[k] on post-impact velocities.")] = 0.0,
              seed: int = 0,
              trials: Annotated[int, typer.Option(min=1, help="Monte Carlo seeds (parallel).")] = 1,
@@ -109,13 +113,16 @@ def simulate(study: StudyArg = None,
     check_model(model, contact)
     spec = contact_spec(model, contact)  # validated before any work
     st, orbit, sim = _setup(study, controller, model, contact, steps)
+    if perturb is None:
+        perturb = 0.01 / float(f"{RobotScale.of(st.model.spec).ratio('t'):.12g}")  # 0.01 for the human
     rng = np.random.default_rng(seed)
     x0 = _initial_state(st, orbit, perturb, rng)
     d = disturbance * rng.normal(size=(steps, st.model.n))
     runs = {"controller": (controller, sim)}
     if compare:
         runs["compare"] = (compare, _setup(study, compare, model, contact, steps)[2])
-    report: dict = {"model": model, "contact": spec.model_dump() if spec else None, "steps": steps,
+    used = in_robot_units(spec, st.model.spec).model_dump() if spec else None  # the values simulated
+    report: dict = {"model": model, "contact": used, "steps": steps,
                     "perturb": perturb, "disturbance": disturbance, "seed": seed}
     out.mkdir(parents=True, exist_ok=True)
     results = {}

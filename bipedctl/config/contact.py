@@ -15,19 +15,22 @@ class ContactSpec(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    stiffness: PositiveFloat = 1.0e7  # k [N/m^e]: ~1.7 mm static penetration at 75 kg
+    # A field left out (None) takes the shipped human's value (ROBOT_UNITS) in the simulated
+    # robot's own units (leg length L, weight m g, √(L/g)): the same static penetration in L,
+    # the same dimensionless damping and bristle deflection.
+    stiffness: PositiveFloat | None = None  # k [N/m^e]: 1e7 for 75 kg, ~1.7 mm static penetration
     exponent: float = Field(1.5, ge=1.0, le=2.0)  # e
-    damping: float = Field(5.0, ge=0)  # b [s/m]
+    damping: float | None = Field(None, ge=0)  # b [s/m]: 5
     mu_static: PositiveFloat = 0.8  # µ_s
     mu_coulomb: PositiveFloat = 0.6  # µ_c
-    stribeck_velocity: PositiveFloat = 0.01  # v_s [m/s]
-    sigma0: PositiveFloat = 1000.0  # bristle stiffness per unit normal force [1/m]
-    sigma1: float = Field(20.0, ge=0)  # bristle damping [s/m] (ζ ≈ 1 at σ0 = 1000)
-    sigma2: float = Field(0.0, ge=0)  # viscous friction [s/m]
+    stribeck_velocity: PositiveFloat | None = None  # v_s [m/s]: 0.01
+    sigma0: PositiveFloat | None = None  # bristle stiffness per unit normal force [1/m]: 1000
+    sigma1: float | None = Field(None, ge=0)  # bristle damping [s/m]: 20 (ζ ≈ 1 at σ0 = 1000)
+    sigma2: float | None = Field(None, ge=0)  # viscous friction [s/m]: 0
     switch_force: float = Field(0.2, gt=0, lt=1)  # swing-foot F_n / body weight that switches stance
     rtol: PositiveFloat = 1e-6
     atol: PositiveFloat = 1e-7
-    control_period: PositiveFloat = 1e-3  # [s] the stance switch is checked at this rate
+    control_period: PositiveFloat | None = None  # [s] the stance switch is checked at this rate: 1e-3
 
     @model_validator(mode="after")
     def _friction_order(self) -> ContactSpec:
@@ -45,20 +48,23 @@ class MujocoContactSpec(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    foot_radius: PositiveFloat = 0.01  # [m]
-    time_constant: PositiveFloat = 0.004  # [s] solref[0]; MuJoCo clamps it below 2 × timestep
+    # None: the human's value (ROBOT_UNITS) in the robot's units, as for ContactSpec
+    foot_radius: PositiveFloat | None = None  # [m]: 0.01
+    time_constant: PositiveFloat | None = None  # [s] solref[0]: 0.004; MuJoCo clamps it below 2 × timestep
     damping_ratio: PositiveFloat = 1.0  # solref[1]
     solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
     friction: PositiveFloat = 1.0  # sliding µ
     cone: Literal["pyramidal", "elliptic"] = "elliptic"
-    timestep: PositiveFloat = 2.5e-4  # [s]
+    timestep: PositiveFloat | None = None  # [s]: 2.5e-4
     integrator: Literal["Euler", "implicitfast", "RK4"] = "implicitfast"
-    control_period: PositiveFloat = 1e-3  # [s]
+    control_period: PositiveFloat | None = None  # [s]: 1e-3
     switch_force: float = Field(0.2, gt=0, lt=1)
     torque_limit: PositiveFloat | None = None  # [N m] motor saturation (None: unlimited)
 
     @model_validator(mode="after")
     def _rates(self) -> MujocoContactSpec:
+        if None in (self.time_constant, self.timestep, self.control_period):
+            return self  # checked once the robot's units fill them (bipedctl.model.units)
         if self.time_constant < 2 * self.timestep:
             raise ValueError(f"time_constant {self.time_constant} s is below 2 × timestep "
                              f"({2 * self.timestep} s): MuJoCo would silently stiffen it")
@@ -68,6 +74,13 @@ class MujocoContactSpec(BaseModel):
 
 
 CONTACT_SPECS = {"compliant": ContactSpec, "mujoco": MujocoContactSpec}
+# The open defaults: (the shipped 75 kg, 0.9275 m human's value, its unit). Units are
+# exponents of (length L, force m g, time √(L/g)); "stiffness" is a force per length^e.
+ROBOT_UNITS = {
+    "stiffness": (1.0e7, "stiffness"), "damping": (5.0, (-1, 0, 1)), "stribeck_velocity": (0.01, (1, 0, -1)),
+    "sigma0": (1000.0, (-1, 0, 0)), "sigma1": (20.0, (-1, 0, 1)), "sigma2": (0.0, (-1, 0, 1)),
+    "control_period": (1e-3, (0, 0, 1)), "foot_radius": (0.01, (1, 0, 0)),
+    "time_constant": (0.004, (0, 0, 1)), "timestep": (2.5e-4, (0, 0, 1))}
 
 
 def override_errors(model: str, overrides: dict, where: str) -> list[tuple[str, str]]:

@@ -21,6 +21,7 @@ from scipy.spatial.transform import Rotation
 from bipedctl.config.contact import MujocoContactSpec
 from bipedctl.config.robot import RobotSpec
 from bipedctl.model.kinematics import AXIS_INDEX, axis_rotation
+from bipedctl.model.units import in_robot_units
 
 FOOT_GEOM = {"right": "right_foot", "left": "left_foot"}
 
@@ -134,7 +135,7 @@ def _foot_center(point, radius: float) -> np.ndarray:
 
 def to_mjcf(spec: RobotSpec, contact: MujocoContactSpec | None = None) -> str:
     """The robot on a floor as an MJCF document."""
-    c = contact or MujocoContactSpec()
+    c = in_robot_units(contact or MujocoContactSpec(), spec)
     free = uses_free_joint(spec)
     feet_on = {f.link: (side, f.point) for side, f in spec.feet.items()}
     children: dict[str | None, list] = {}

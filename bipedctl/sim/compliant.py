@@ -18,6 +18,7 @@ from bipedctl.config.contact import ContactSpec
 from bipedctl.control.layout import ControllerLayout
 from bipedctl.gait.orbit import Orbit
 from bipedctl.model.robot import RobotModel
+from bipedctl.model.units import in_robot_units
 from bipedctl.sim.law import PhaseLaw
 from bipedctl.sim.rigid import SimulationResult, hip_height_limit
 from bipedctl.sim.switching import PhaseLog, StanceSwitching, section_state
@@ -28,7 +29,8 @@ def contact_force(c: ContactSpec, p, v, z):
     delta = cs.fmax(0, -p[2])
     fn = cs.fmax(0, c.stiffness * delta**c.exponent * (1 - c.damping * v[2]))
     vt = v[:2]
-    speed = cs.sqrt(cs.sumsqr(vt) + 1e-8)  # |v|, smoothed at 0 (1e-4 m/s)
+    # |v|, smoothed at 0 below 1% of the Stribeck speed (1e-4 m/s for the human's 0.01)
+    speed = cs.sqrt(cs.sumsqr(vt) + 1e-8 * (c.stribeck_velocity / 0.01) ** 2)
     g = c.mu_coulomb + (c.mu_static - c.mu_coulomb) * cs.exp(-(speed / c.stribeck_velocity) ** 2)
     zd = vt - c.sigma0 * speed / g * z
     ft = -fn * (c.sigma0 * z + c.sigma1 * zd + c.sigma2 * vt)
@@ -44,7 +46,8 @@ class CompliantSimulator:
                  torque_limit: float | None = None) -> None:
         """``laws`` (stance → u(x)) replaces the designed θ-based laws, e.g. for a drop test;
         ``torque_limit`` saturates the designed laws (see PhaseLaw)."""
-        self.model, self.orbit, self.contact = model, orbit, contact or ContactSpec()
+        self.model, self.orbit = model, orbit
+        self.contact = in_robot_units(contact or ContactSpec(), model.spec)
         c = self.contact
         m, n, nt = model, model.n, model.n_translation
         ne = n + nt

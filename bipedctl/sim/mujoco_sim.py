@@ -20,6 +20,7 @@ from bipedctl.control.layout import ControllerLayout
 from bipedctl.gait.orbit import Orbit
 from bipedctl.model.mjcf import FOOT_GEOM, BaseMap, to_mjcf, uses_free_joint
 from bipedctl.model.robot import RobotModel
+from bipedctl.model.units import in_robot_units
 from bipedctl.sim.law import PhaseLaw
 from bipedctl.sim.rigid import SimulationResult, hip_height_limit
 from bipedctl.sim.switching import PhaseLog, StanceSwitching, section_state
@@ -45,7 +46,7 @@ class MujocoSimulator:
                  laws: dict[str, cs.Function] | None = None) -> None:
         mj = self.mujoco = import_mujoco()
         self.model, self.orbit = model, orbit
-        self.contact = c = contact or MujocoContactSpec()
+        self.contact = c = in_robot_units(contact or MujocoContactSpec(), model.spec)
         self.mj = mj.MjModel.from_xml_string(to_mjcf(model.spec, c))
         self.data = mj.MjData(self.mj)
         self.n, self.nt, self.ne = model.n, model.n_translation, model.n_ext
