@@ -38,8 +38,7 @@ def test_quarter_size_planar_biped_is_the_same_dimensionless_robot(tmp_path, stu
                                                                    planar_design):
     """The planar orbit in the small robot's units (rates / √S, T × √S, torques × S⁴) is a
     fixed point of the small robot's map, with the same ρ(ξ⁰), and the exp design follows
-    the same path. (The gait optimizer itself lands on another local optimum for the small
-    robot: its NLP is not scaled to the robot's units yet, so that is not asserted here.)"""
+    the same path."""
     import dataclasses
 
     from bipedctl.bmi import design_exp
@@ -100,3 +99,24 @@ def test_default_contact_is_the_same_dimensionless_ground_for_a_quarter_size_bip
     big, little = walks[0].samples, walks[1].samples.copy()
     little[:, n:] *= time  # the small robot's rates in the big one's units
     np.testing.assert_allclose(little, big, atol=1e-6)
+
+
+def test_the_gait_optimizer_finds_the_same_dimensionless_gait_for_a_quarter_size_biped(tmp_path, study, orbit):
+    """The gait NLP is posed in the robot's units (gait/transcription.py::_Units), so Ipopt
+    sees the same numbers for a geometrically similar robot and lands on the same optimum:
+    the same angles, rates / √S, duration × √S, torques × S⁴, CMT. (Unscaled, the small
+    robot's NLP took 2003 iterations to another local optimum, CMT 0.0288 against 0.0327.)"""
+    from bipedctl.cli.study import Study
+    from bipedctl.gait import load_gait
+    from bipedctl.gait.optimize import solve_gait, to_orbit
+
+    _scaled_files(tmp_path, "biped2d", "biped2d-0.6", "biped2d")
+    small = Study.open(tmp_path / "study.yaml")
+    got = to_orbit(small.model, solve_gait(small.model, load_gait(tmp_path / "gait.yaml")))
+    n, time = study.model.n, S**0.5
+    nodes = got.nodes.copy()
+    nodes[n:] *= time
+    np.testing.assert_allclose(nodes, orbit.nodes, atol=1e-8)
+    assert got.T == pytest.approx(orbit.T * time, rel=1e-8)
+    np.testing.assert_allclose(got.alpha, orbit.alpha * S**4, rtol=1e-6, atol=1e-8 * S**4)
+    assert got.metrics["cmt"] == pytest.approx(orbit.metrics["cmt"], rel=1e-8)

@@ -63,7 +63,7 @@ class OptimumPredictor:
     ``rows[k]`` is the constraint row whose right-hand side is parameter k + 1 of ``p``."""
 
     def __init__(self, solver: cs.Function, sol: dict, p: np.ndarray, lbg, ubg, rows: np.ndarray,
-                 slack_tol: float = 1e-6, bound_tol: float = 1e-5) -> None:
+                 slack_tol: float = 1e-6, bound_tol: float = 1e-5, units: np.ndarray | None = None) -> None:
         from scipy.sparse import bmat, identity, triu
         from scipy.sparse.linalg import splu
 
@@ -81,10 +81,11 @@ class OptimumPredictor:
         self.w, self.p_targets = w, p[1: 1 + len(rows)]
         self.rows_in_active = np.searchsorted(active, rows)
         self.nf = len(free)
+        self.units = np.ones(len(rows)) if units is None else units  # the rows' units (the NLP's scaling)
 
     def __call__(self, targets: np.ndarray) -> np.ndarray:
         rhs = np.zeros(self.lu.shape[0])
-        rhs[self.nf + self.rows_in_active] = targets - self.p_targets
+        rhs[self.nf + self.rows_in_active] = (targets - self.p_targets) / self.units
         dw = np.zeros_like(self.w)
         dw[self.free] = self.lu.solve(rhs)[: self.nf]
         return self.w + dw
@@ -204,7 +205,7 @@ def correct_timing(model: RobotModel, spec: GaitSpec, nlp: GaitNLP, sol: dict, o
         if spec.symmetric and predictor is None and not resolve:
             try:
                 predictor = OptimumPredictor(nlp.solver, sol, nlp.params(p_final, targets_now - step),
-                                             *nlp.bounds[2:], nlp.target_rows)
+                                             *nlp.bounds[2:], nlp.target_rows, units=nlp.target_units)
             except RuntimeError as err:  # a singular KKT matrix (seen with objective: effort)
                 resolve = True
                 if log:

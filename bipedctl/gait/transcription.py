@@ -102,58 +102,108 @@ def _dynamic_guess(model: RobotModel, stance: str, X: np.ndarray, T: float, c: n
     return A, alpha
 
 
+@dataclass(frozen=True)
+class _Units:
+    """The NLP's unit of length, time and torque, relative to the shipped human biped (exactly
+    1 for it; ratios kept to 12 digits): every variable and constraint is posed in them, so a
+    geometrically similar robot gives Ipopt the same numbers and so the same optimum."""
+
+    L: float
+    t: float
+    torque: float
+
+    @classmethod
+    def of(cls, model: RobotModel) -> _Units:
+        sc = GaitScale.of(model)
+        return cls(*(float(f"{sc.ratio(u):.12g}") for u in ("L", "t", "mgL")))
+
+    @property
+    def force(self) -> float:
+        return self.torque / self.L
+
+
+@dataclass
+class _Var:
+    sym: cs.MX  # the NLP's (dimensionless) variable
+    expr: cs.MX  # the quantity in SI units: sym × unit
+    lo: np.ndarray
+    hi: np.ndarray
+    guess: np.ndarray
+    unit: np.ndarray  # per entry, column-major
+
+
+def _ones(unit) -> bool:
+    return bool(np.all(np.asarray(unit) == 1.0))
+
+
 class _Transcription:
-    """Decision variables (with bounds and initial guesses) and constraints of the gait NLP."""
+    """Decision variables (with bounds and initial guesses) and constraints of the gait NLP,
+    each posed in the robot's units (``_Units``): a variable is its SI value over its unit, a
+    constraint row its SI residual over its unit."""
 
-    def __init__(self) -> None:
-        self.vars: list[tuple[cs.MX, np.ndarray, np.ndarray, np.ndarray]] = []
-        self.g, self.lbg, self.ubg, self.blocks = [], [], [], []
+    def __init__(self, units: _Units) -> None:
+        self.units = units
+        self.vars: list[_Var] = []
+        self.g, self.lbg, self.ubg, self.blocks, self.row_units = [], [], [], [], []
 
-    def var(self, name: str, shape: tuple[int, int], guess, lo=-np.inf, hi=np.inf) -> cs.MX:
+    def var(self, name: str, shape: tuple[int, int], guess, lo=-np.inf, hi=np.inf, unit=1.0) -> cs.MX:
+        """A variable in SI units (its NLP entry is value / ``unit``; unit broadcast to shape)."""
         sym = cs.MX.sym(name, *shape)
         size = shape[0] * shape[1]
 
         def flat(v):
             a = np.asarray(v, dtype=float)
             return np.broadcast_to(a.reshape(shape, order="F") if a.size == size else a, shape).ravel("F")
-        self.vars.append((sym, flat(lo), flat(hi), flat(guess)))
-        return sym
+        u = flat(unit)
+        expr = sym if _ones(u) else sym * cs.DM(u.reshape(shape, order="F"))
+        self.vars.append(_Var(sym, expr, flat(lo) / u, flat(hi) / u, flat(guess) / u, u))
+        return expr
 
     def warm_start(self, values: dict[str, np.ndarray]) -> None:
-        """Replace the guesses of the variables named in ``values``."""
-        self.vars = [(sym, lo, hi, np.asarray(values[sym.name()], dtype=float).ravel("F"))
-                     if sym.name() in values else (sym, lo, hi, x0) for sym, lo, hi, x0 in self.vars]
+        """Replace the guesses of the variables named in ``values`` (SI units)."""
+        for v in self.vars:
+            if v.sym.name() in values:
+                v.guess = np.asarray(values[v.sym.name()], dtype=float).ravel("F") / v.unit
 
     def values(self, w: np.ndarray) -> dict[str, np.ndarray]:
-        return {sym.name(): self.value(w, sym) for sym, *_ in self.vars}
+        return {v.sym.name(): self.value(w, v.expr) for v in self.vars}
 
-    def offset(self, sym: cs.MX) -> int:
+    def _find(self, expr: cs.MX) -> tuple[int, _Var]:
         off = 0
-        for s, *_ in self.vars:
-            if s is sym:
-                return off
-            off += s.numel()
-        raise KeyError(sym.name())
+        for v in self.vars:
+            if v.expr is expr or v.sym is expr:
+                return off, v
+            off += v.sym.numel()
+        raise KeyError(str(expr))
 
-    def value(self, w: np.ndarray, sym: cs.MX) -> np.ndarray:
-        off = self.offset(sym)
-        return w[off: off + sym.numel()].reshape(sym.shape, order="F")
+    def offset(self, expr: cs.MX) -> int:
+        return self._find(expr)[0]
+
+    def value(self, w: np.ndarray, expr: cs.MX) -> np.ndarray:
+        """The variable ``expr`` at the NLP point ``w``, in SI units."""
+        off, v = self._find(expr)
+        return (w[off: off + v.sym.numel()] * v.unit).reshape(v.sym.shape, order="F")
 
     @property
     def rows(self) -> int:
         return sum(size for _, size in self.blocks)
 
-    def add(self, expr, lo, hi) -> None:
+    def add(self, expr, lo, hi, unit=1.0) -> None:
+        """Constraint lo ≤ expr ≤ hi (SI units), posed as rows divided by ``unit``
+        (a scalar, or one per row of vec(expr))."""
         expr = cs.vec(expr)
-        self.blocks.append((sys._getframe(1).f_lineno, expr.shape[0]))
-        self.g.append(expr)
-        self.lbg.append(np.broadcast_to(lo, expr.shape[0]).astype(float))
-        self.ubg.append(np.broadcast_to(hi, expr.shape[0]).astype(float))
+        rows = expr.shape[0]
+        u = np.broadcast_to(np.asarray(unit, dtype=float).ravel("F"), rows)
+        self.blocks.append((sys._getframe(1).f_lineno, rows))
+        self.g.append(expr if _ones(u) else expr / cs.DM(u))
+        self.lbg.append(np.broadcast_to(lo, rows).astype(float) / u)
+        self.ubg.append(np.broadcast_to(hi, rows).astype(float) / u)
+        self.row_units.append(u)
 
     def arrays(self):
         cat = np.concatenate
-        return (cs.veccat(*[v[0] for v in self.vars]), cat([v[1] for v in self.vars]),
-                cat([v[2] for v in self.vars]), cat([v[3] for v in self.vars]),
+        return (cs.veccat(*[v.sym for v in self.vars]), cat([v.lo for v in self.vars]),
+                cat([v.hi for v in self.vars]), cat([v.guess for v in self.vars]),
                 cs.vertcat(*self.g), cat(self.lbg), cat(self.ubg))
 
 
@@ -212,43 +262,46 @@ def _step(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str, c:
     ug = np.array([np.array(bezier(cs.DM(al_g), sk)).ravel() for sk in sg[:N]]).T
     pw = ug * Xg[n:, :N][model.index(model.actuators)]
 
-    s = stance
-    X = tr.var(f"X_{s}", (2 * n, N + 1), Xg, Xlo, Xhi)
-    A = tr.var(f"A_{s}", (4 * n, N), Ag)
+    s, un = stance, tr.units
+    state = np.tile(np.r_[np.ones(n), np.full(n, 1 / un.t)][:, None], (1, N + 1))  # rad, rad/s
+    power = un.torque / un.t
+    X = tr.var(f"X_{s}", (2 * n, N + 1), Xg, Xlo, Xhi, unit=state)
+    A = tr.var(f"A_{s}", (4 * n, N), Ag, unit=1 / un.t**2)
     scale = GaitScale.of(model)
-    T = tr.var(f"T_{s}", (1, 1), T0, *scale.step_time_bounds)
+    T = tr.var(f"T_{s}", (1, 1), T0, *scale.step_time_bounds, unit=un.t)
     limit = np.tile(_torque_limits(model, spec)[:, None], (1, d + 1))
-    alpha = tr.var(f"alpha_{s}", (m, d + 1), al_g, -limit, limit)
-    Pp = tr.var(f"Pp_{s}", (m, N), np.maximum(pw, 0), 0.0)
-    Pm = tr.var(f"Pm_{s}", (m, N), np.maximum(-pw, 0), 0.0)
+    alpha = tr.var(f"alpha_{s}", (m, d + 1), al_g, -limit, limit, unit=un.torque)
+    Pp = tr.var(f"Pp_{s}", (m, N), np.maximum(pw, 0), 0.0, unit=power)
+    Pm = tr.var(f"Pm_{s}", (m, N), np.maximum(-pw, 0), 0.0, unit=power)
     thv = tr.var(f"theta_range_{s}", (2, 1), th_g)  # θ⁺, θ⁻: two dense columns, not 2·2n
     # Per-interval copies of the shared quantities (T, α, θ±), chained by equalities: a
     # variable that enters every interval makes the Lagrangian's Hessian expensive to
     # colour and (expanded) to build; the copies keep it block-banded.
-    Tk = tr.var(f"T_k_{s}", (1, N), T0)
-    Alk = tr.var(f"alpha_k_{s}", (m * (d + 1), N), np.tile(al_g.ravel("F")[:, None], (1, N)))
+    Tk = tr.var(f"T_k_{s}", (1, N), T0, unit=un.t)
+    Alk = tr.var(f"alpha_k_{s}", (m * (d + 1), N), np.tile(al_g.ravel("F")[:, None], (1, N)), unit=un.torque)
     Thk = tr.var(f"theta_k_{s}", (2, N), np.tile(np.array(th_g)[:, None], (1, N)))
     Xn, R, U, Fn, Psw, _ = mapped(X[:, :N], A, Tk / N, Alk, Thk)
 
-    tr.add(Xn - X[:, 1:], 0, 0)  # shooting continuity
+    tr.add(Xn - X[:, 1:], 0, 0, unit=state[:, 1:])  # shooting continuity
     tr.add(thv - cs.vertcat(cs.dot(cs.DM(c), X[:n, 0]), cs.dot(cs.DM(c), X[:n, N])), 0, 0)
     chain = cs.vertcat(Tk, Alk, Thk)
-    tr.add(chain[:, 0] - cs.vertcat(T, cs.vec(alpha), thv), 0, 0)
-    tr.add(chain[:, 1:] - chain[:, :-1], 0, 0)
-    tr.add(R, 0, 0)  # dynamics at every RK4 stage
-    tr.add(Psw[2, 1:], FOOT_ABOVE * scale.leg_length, np.inf)  # swing foot above the ground ...
+    chain_unit = np.r_[un.t, np.full(m * (d + 1), un.torque), 1.0, 1.0]
+    tr.add(chain[:, 0] - cs.vertcat(T, cs.vec(alpha), thv), 0, 0, unit=chain_unit)
+    tr.add(chain[:, 1:] - chain[:, :-1], 0, 0, unit=np.tile(chain_unit[:, None], (1, N - 1)))
+    tr.add(R, 0, 0, unit=un.torque)  # dynamics at every RK4 stage
+    tr.add(Psw[2, 1:], FOOT_ABOVE * scale.leg_length, np.inf, unit=un.L)  # swing foot above the ground ...
     if spec.clearance_profile == "parabola":  # ... under a parabola of height `clearance`
         frac = np.arange(1, N) / N
-        tr.add(Psw[2, 1:] - cs.DM(4 * spec.clearance * frac * (1 - frac)).T, 0, np.inf)
+        tr.add(Psw[2, 1:] - cs.DM(4 * spec.clearance * frac * (1 - frac)).T, 0, np.inf, unit=un.L)
     else:  # ... with the clearance at mid-step
-        tr.add(Psw[2, N // 2], spec.clearance, np.inf)
-    tr.add(Fn[2, :], spec.min_normal_force * weight, np.inf)
-    tr.add(spec.friction**2 * Fn[2, :] ** 2 - Fn[0, :] ** 2 - Fn[1, :] ** 2, 0, np.inf)
-    tr.add(cs.DM(c).T @ X[n:, :], THETA_RATE / scale.time, np.inf)  # θ strictly increasing
+        tr.add(Psw[2, N // 2], spec.clearance, np.inf, unit=un.L)
+    tr.add(Fn[2, :], spec.min_normal_force * weight, np.inf, unit=un.force)
+    tr.add(spec.friction**2 * Fn[2, :] ** 2 - Fn[0, :] ** 2 - Fn[1, :] ** 2, 0, np.inf, unit=un.force**2)
+    tr.add(cs.DM(c).T @ X[n:, :], THETA_RATE / scale.time, np.inf, unit=1 / un.t)  # θ strictly increasing
     if spec.landing_acceleration is not None:  # q̈ at the last RK4 stage, t = T
-        tr.add(A[3 * n:, N - 1], -spec.landing_acceleration, spec.landing_acceleration)
+        tr.add(A[3 * n:, N - 1], -spec.landing_acceleration, spec.landing_acceleration, unit=1 / un.t**2)
     qd_act = X[n:, :N][model.index(model.actuators), :]
-    tr.add(U * qd_act - (Pp - Pm), 0, 0)
+    tr.add(U * qd_act - (Pp - Pm), 0, 0, unit=power)
     mgl = weight * scale.leg_length
     return _StepVars(stance, c, X, T, alpha, cs.sumsqr(U) / (mgl**2 * N),
                      cs.sum2(Tk / N * cs.sum1(Pp + Pm)),
@@ -283,20 +336,25 @@ def _impact(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str, 
     qN, vN = x_minus[:n], x_minus[n:]
     qd_plus_g, imp_g, _ = model.pinned(stance).impact(guess[:n], guess[n:])
     _, qde_plus_g = model.pinned(OTHER[stance]).base(guess[:n], qd_plus_g)
-    qde_p = tr.var(f"qde_plus_{stance}", (ne, 1), np.array(qde_plus_g).ravel())
-    lam = tr.var(f"impulse_{stance}", (nt, 1), np.array(imp_g).ravel()[rows])
+    un = tr.units
+    rates = np.r_[np.full(nt, un.L / un.t), np.full(n, 1 / un.t)]  # m/s for the base, rad/s
+    momentum = np.r_[np.full(nt, un.force * un.t), np.full(n, un.torque * un.t)]  # N s, N m s
+    qde_p = tr.var(f"qde_plus_{stance}", (ne, 1), np.array(qde_plus_g).ravel(), unit=rates)
+    lam = tr.var(f"impulse_{stance}", (nt, 1), np.array(imp_g).ravel()[rows], unit=un.force * un.t)
     qe_m, qde_m = model.pinned(stance).base(qN, vN)
     JR, JL = model.floating.foot_jacobians(qe_m)
     J_new, J_old = (JL, JR) if stance == "R" else (JR, JL)
     J_new = J_new[rows, :]
-    tr.add(model.floating.mass_matrix(qe_m) @ (qde_p - qde_m) - J_new.T @ lam, 0, 0)
-    tr.add(J_new @ qde_p, 0, 0)
+    tr.add(model.floating.mass_matrix(qe_m) @ (qde_p - qde_m) - J_new.T @ lam, 0, 0, unit=momentum)
+    tr.add(J_new @ qde_p, 0, 0, unit=un.L / un.t)
     impulse = cs.MX.zeros(3)
     for i, r in enumerate(rows):
         impulse[r] = lam[i]
-    tr.add((J_old @ qde_p)[2], spec.liftoff_velocity, np.inf)  # the trailing foot leaves the ground
-    tr.add(impulse[2], 0, np.inf)
-    tr.add(spec.friction**2 * impulse[2] ** 2 - impulse[0] ** 2 - impulse[1] ** 2, 0, np.inf)
+    # the trailing foot leaves the ground
+    tr.add((J_old @ qde_p)[2], spec.liftoff_velocity, np.inf, unit=un.L / un.t)
+    tr.add(impulse[2], 0, np.inf, unit=un.force * un.t)
+    tr.add(spec.friction**2 * impulse[2] ** 2 - impulse[0] ** 2 - impulse[1] ** 2, 0, np.inf,
+           unit=(un.force * un.t) ** 2)
     return qde_p[nt:]
 
 
@@ -305,15 +363,15 @@ def _landing(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str,
     length target and its width (3D); returns the row of the length constraint."""
     n = model.n
     p, v = model.pinned(stance).swing_foot(x_minus[:n], x_minus[n:])
-    side = -1.0 if stance == "R" else 1.0
-    tr.add(p[2], 0, 0)
-    tr.add(v[2], -np.inf, -spec.landing_velocity)
+    side, un = (-1.0 if stance == "R" else 1.0), tr.units
+    tr.add(p[2], 0, 0, unit=un.L)
+    tr.add(v[2], -np.inf, -spec.landing_velocity, unit=un.L / un.t)
     if spec.landing_tangential_velocity is not None:
-        tr.add(v[0] ** 2 + v[1] ** 2, 0, spec.landing_tangential_velocity**2)
+        tr.add(v[0] ** 2 + v[1] ** 2, 0, spec.landing_tangential_velocity**2, unit=(un.L / un.t) ** 2)
     row = tr.rows
-    tr.add(p[1] - targets[0], 0, 0)
+    tr.add(p[1] - targets[0], 0, 0, unit=un.L)
     if model.n_translation == 3 and spec.step_width is not None:
-        tr.add(p[0] - side * spec.step_width, 0, 0)
+        tr.add(p[0] - side * spec.step_width, 0, 0, unit=un.L)
     return row
 
 
@@ -365,6 +423,7 @@ class GaitNLP:
     guess: np.ndarray
     log: Callable[[str], None] | None = None
     stages: list[dict] = field(default_factory=list)
+    target_units: np.ndarray | None = None  # the units those rows are posed in
 
     @classmethod
     def build(cls, model: RobotModel, spec: GaitSpec, warm: dict[str, np.ndarray] | None = None,
@@ -378,7 +437,9 @@ class GaitNLP:
         T0 = spec.step_duration or spec.length / spec.speed
         Xg = _initial_guess(model, spec, N, T0)
         stances = ("R",) if spec.symmetric else ("R", "L")
-        tr = _Transcription()
+        tr = _Transcription(_Units.of(model))
+        un = tr.units
+        state = np.r_[np.ones(n), np.full(n, 1 / un.t)]
         # parameters: objective blend, then per step (length, duration)
         targets = cs.MX.sym("targets", 2 * len(stances))
         steps, target_rows = [], []
@@ -391,13 +452,13 @@ class GaitNLP:
             qd_plus = _impact(tr, model, spec, st.stance, x_minus, guess)
             target_rows.append(_landing(tr, model, spec, st.stance, x_minus, targets[2 * i:]))
             target_rows.append(tr.rows)
-            tr.add(st.T - targets[2 * i + 1], 0, 0)
+            tr.add(st.T - targets[2 * i + 1], 0, 0, unit=un.t)
             if spec.symmetric:  # periodic through the impact and the mirror
                 tr.add(nxt.X[:n, 0] - cs.DM(S) @ x_minus[:n], 0, 0)
-                tr.add(nxt.X[n:, 0] - cs.DM(S) @ qd_plus, 0, 0)
+                tr.add(nxt.X[n:, 0] - cs.DM(S) @ qd_plus, 0, 0, unit=state[n:])
             else:
                 tr.add(nxt.X[:n, 0] - x_minus[:n], 0, 0)
-                tr.add(nxt.X[n:, 0] - qd_plus, 0, 0)
+                tr.add(nxt.X[n:, 0] - qd_plus, 0, 0, unit=state[n:])
         if spec.symmetric and model.n_translation == 3:
             tr.add(steps[0].X[0, 0] + steps[0].X[0, N], 0, 0)  # yaw: mirror-symmetric about the walking direction
 
@@ -435,7 +496,9 @@ class GaitNLP:
                 v = np.maximum(lbg_[sl] - gv[sl], 0) + np.maximum(gv[sl] - ubg_[sl], 0)
                 print(f"initial guess: constraint at line {line}: max violation {v.max():.3g}")
                 i0 += size
-        return cls(solver, tr, steps, np.array(target_rows), (lbw, ubw, lbg_, ubg_), wg, log)
+        row_units = np.concatenate(tr.row_units)
+        rows = np.array(target_rows)
+        return cls(solver, tr, steps, rows, (lbw, ubw, lbg_, ubg_), wg, log, target_units=row_units[rows])
 
     def params(self, p: float, tgt: np.ndarray, weight: float = 0.0, ref: np.ndarray | None = None) -> np.ndarray:
         return np.concatenate([[p], tgt, [weight], self.guess if ref is None else ref])
