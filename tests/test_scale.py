@@ -120,3 +120,35 @@ def test_the_gait_optimizer_finds_the_same_dimensionless_gait_for_a_quarter_size
     assert got.T == pytest.approx(orbit.T * time, rel=1e-8)
     np.testing.assert_allclose(got.alpha, orbit.alpha * S**4, rtol=1e-6, atol=1e-8 * S**4)
     assert got.metrics["cmt"] == pytest.approx(orbit.metrics["cmt"], rel=1e-8)
+
+
+def test_quarter_size_3d_biped_is_the_same_dimensionless_robot(tmp_path):
+    """The shipped 3D biped at 1/4 size, on the shipped orbit carried to its units: a fixed
+    point of its map with the same ρ(ξ⁰); the exp design (ξ is dimensionless for output_pd)
+    gives both sizes the same ρ, and the small robot walks 100 rigid steps with it."""
+    import dataclasses
+
+    from bipedctl.bmi import design_exp
+    from bipedctl.bmi.linear import spectral_radius
+    from bipedctl.cli.study import Study
+    from bipedctl.poincare import PoincarePlant
+    from bipedctl.sim import RigidSimulator
+
+    _scaled_files(tmp_path, "biped3d", "biped3d-0.6", "biped3d")
+    big, small = Study.open(config_path("studies", "biped3d-exp")), Study.open(tmp_path / "study.yaml")
+    orbit = big.orbit()
+    n, time = big.model.n, S**0.5
+    nodes = orbit.nodes.copy()
+    nodes[n:] /= time
+    o = dataclasses.replace(orbit, nodes=nodes, T=orbit.T * time, alpha=orbit.alpha * S**4)
+    plant_big, plant_small = PoincarePlant(big.model, orbit, big.layout), PoincarePlant(small.model, o, small.layout)
+    assert np.abs(plant_small.stride(o.x_star, small.layout.xi0) - o.x_star).max() < 1e-9
+    assert spectral_radius(plant_small(small.layout.xi0).A) == pytest.approx(
+        spectral_radius(plant_big(big.layout.xi0).A), rel=1e-8)
+    res = design_exp(plant_big, big.layout.xi0, w=5.0, max_iter=12, target_rho=0.7)
+    assert res.status == "converged"
+    assert spectral_radius(plant_small(res.xi).A) == pytest.approx(res.final.spectral_radius, rel=1e-6)
+    x0 = o.x_star.copy()
+    x0[n:] += 1e-4 / time * np.random.default_rng(0).normal(size=n)
+    walk = RigidSimulator(small.model, o, small.layout, res.xi, compile=True).run(x0, steps=100)
+    assert not walk.fell and walk.steps == 100, walk.reason
