@@ -124,3 +124,32 @@ def test_renamed_planar_robot_walks_the_same_orbit_and_design(tmp_path, orbit, p
     assert res.status == ref.status == "converged"
     np.testing.assert_allclose(res.xi, ref.xi, atol=1e-6)
     assert res.iterations[-1].spectral_radius == pytest.approx(ref.iterations[-1].spectral_radius, rel=1e-6)
+
+
+@pytest.mark.slow
+def test_renamed_3d_robot_walks_the_same_orbit_and_design(tmp_path, rng):
+    """The 3D biped renamed at random: its gait (solved afresh, as the original's) and its exp
+    design are the original's (about 3 min: two 3D gait solves and two designs)."""
+    from bipedctl.bmi import design_exp
+    from bipedctl.cli.study import Study
+    from bipedctl.gait import load_gait
+    from bipedctl.gait.optimize import solve_gait, to_orbit
+
+    spec = load_robot(config_path("robots", "biped3d"))
+    twin, _ = _renamed(spec, rng)
+    (tmp_path / "robot.yaml").write_text(yaml.safe_dump(twin.model_dump(mode="json"), sort_keys=False))
+    gait = yaml.safe_load(config_path("gaits", "biped3d-0.6").read_text()) | {"robot": "robot.yaml"}
+    (tmp_path / "gait.yaml").write_text(yaml.safe_dump(gait))
+    (tmp_path / "controller.yaml").write_text(config_path("controllers", "biped3d").read_text())
+    (tmp_path / "study.yaml").write_text(yaml.safe_dump(
+        {"name": "renamed", "robot": "robot.yaml", "gait": "gait.yaml", "controller": "controller.yaml"}))
+    original = Study.open(config_path("studies", "biped3d-exp"))
+    renamed = Study.open(tmp_path / "study.yaml")
+    spec_gait = load_gait(config_path("gaits", "biped3d-0.6"))
+    orbits = [to_orbit(st.model, solve_gait(st.model, spec_gait)) for st in (original, renamed)]
+    for s in ("R", "L"):
+        np.testing.assert_allclose(orbits[1].phase(s).nodes, orbits[0].phase(s).nodes, atol=1e-8)
+    runs = [design_exp(st.plant(o), st.layout.xi0, w=5.0, max_iter=20, target_rho=0.7)
+            for st, o in zip((original, renamed), orbits, strict=True)]
+    assert runs[0].status == runs[1].status == "converged"
+    np.testing.assert_allclose(runs[1].xi, runs[0].xi, atol=1e-6)
