@@ -156,7 +156,7 @@ def test_impact_map_properties(model, rng, stance):
     # q̇_e⁺ the floating velocity that keeps the new stance foot at rest
     qe, qde_minus = (np.array(a).ravel() for a in model.pinned(stance).base(q, qd))
     _, qde_plus = (np.array(a).ravel() for a in model.pinned(new).base(q, qd_plus))
-    J_new = np.array(model.floating.foot_jacobians(qe)[0 if new == "R" else 1])
+    J_new = np.array(model.floating.foot_jacobian(qe, new))
     rows = [AXES[a] for a in model.spec.base.translation]
     balance = np.array(model.floating.mass_matrix(qe)) @ (qde_plus - qde_minus) - J_new[rows].T @ impulse[rows]
     np.testing.assert_allclose(balance, 0, atol=1e-9)

@@ -342,7 +342,7 @@ def _impact(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str, 
     qde_p = tr.var(f"qde_plus_{stance}", (ne, 1), np.array(qde_plus_g).ravel(), unit=rates)
     lam = tr.var(f"impulse_{stance}", (nt, 1), np.array(imp_g).ravel()[rows], unit=un.force * un.t)
     qe_m, qde_m = model.pinned(stance).base(qN, vN)
-    JR, JL = model.floating.foot_jacobians(qe_m)
+    JR, JL = model.floating.foot_jacobians(qe_m)  # one call: the NLP's expression graph as shipped
     J_new, J_old = (JL, JR) if stance == "R" else (JR, JL)
     J_new = J_new[rows, :]
     tr.add(model.floating.mass_matrix(qe_m) @ (qde_p - qde_m) - J_new.T @ lam, 0, 0, unit=momentum)

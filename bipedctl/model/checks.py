@@ -54,7 +54,7 @@ def _impulse_residual(model: RobotModel, s: str, q, qd, qd_plus, impulse) -> flo
     velocity with the new stance foot at rest: the whole impact (45), not only its momentum."""
     qe, qde_minus = (_arr(a) for a in model.pinned(s).base(q, qd))
     qde_plus = _arr(model.pinned(OTHER[s]).base(q, qd_plus)[1])
-    J_new = np.array(model.floating.foot_jacobians(qe)[0 if OTHER[s] == "R" else 1])[_rows(model)]
+    J_new = np.array(model.floating.foot_jacobian(qe, OTHER[s]))[_rows(model)]
     lam = impulse[_rows(model)]
     return float(np.abs(np.array(model.floating.mass_matrix(qe)) @ (qde_plus - qde_minus) - J_new.T @ lam).max())
 

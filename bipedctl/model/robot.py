@@ -89,6 +89,10 @@ class FloatingModel:
     com: cs.Function  # q_e → p_com
     skeleton: cs.Function  # q_e → segments (3 × 2k, the stick figure's endpoints)
 
+    def foot_jacobian(self, qe, stance: str):
+        """∂p/∂q_e of the foot of ``stance`` ("R" or "L")."""
+        return self.foot_jacobians(qe)[STANCES.index(stance)]
+
 
 @dataclass(frozen=True)
 class PinnedModel:
