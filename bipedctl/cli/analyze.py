@@ -74,11 +74,14 @@ def analyze(study: StudyArg = None,
                   f"peak gain max_k ‖A^k‖ = {gain:.4g} (k = {k_gain}, state units), "
                   f"A: {lin.A.shape}, {lin.p} free parameters; "
                   f"sensitivities in {t2 - t1:.2f} s")
-    console.print(f"map against the adaptive rigid simulator: one stride from x* differs by "
-                  f"{gap['one_stride']:.2e} (∞-norm), the continuous loop's fixed point is "
-                  + (f"{gap['fixed_point_offset']:.2e} from x* (balanced chart)"
-                     if gap["fixed_point_offset"] is not None else "not attracting (ρ ≥ 1)")
-                  + f": the RK4 error of the {gap['steps_per_phase']}-step grid")
+    if gap["one_stride"] is None:
+        console.print(f"map against the adaptive rigid simulator: not measured ({gap['reason']})")
+    else:
+        console.print(f"map against the adaptive rigid simulator: one stride from x* differs by "
+                      f"{gap['one_stride']:.2e} (∞-norm), the continuous loop's fixed point is "
+                      + (f"{gap['fixed_point_offset']:.2e} from x* (balanced chart)"
+                         if gap["fixed_point_offset"] is not None else "not attracting (ρ ≥ 1)")
+                      + f": the RK4 error of the {gap['steps_per_phase']}-step grid")
     out.mkdir(parents=True, exist_ok=True)
     eigenvalue_plot(out / "eigenvalues.png", {"A(ξ)": np.linalg.eigvals(lin.A)})
     write_json(out / "report.json", {

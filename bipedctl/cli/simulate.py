@@ -114,7 +114,7 @@ def simulate(study: StudyArg = None,
     spec = contact_spec(model, contact)  # validated before any work
     st, orbit, sim = _setup(study, controller, model, contact, steps)
     if perturb is None:
-        perturb = 0.01 / float(f"{RobotScale.of(st.model.spec).ratio('t'):.12g}")  # 0.01 for the human
+        perturb = 0.01 / RobotScale.of(st.model.spec).exact_ratio("t")  # 0.01 for the human
     rng = np.random.default_rng(seed)
     x0 = _initial_state(st, orbit, perturb, rng)
     d = disturbance * rng.normal(size=(steps, st.model.n))

@@ -105,7 +105,7 @@ def _dynamic_guess(model: RobotModel, stance: str, X: np.ndarray, T: float, c: n
 @dataclass(frozen=True)
 class _Units:
     """The NLP's unit of length, time and torque, relative to the shipped human biped (exactly
-    1 for it; ratios kept to 12 digits): every variable and constraint is posed in them, so a
+    1 for it, ``RobotScale.exact_ratio``): every variable and constraint is posed in them, so a
     geometrically similar robot gives Ipopt the same numbers and so the same optimum."""
 
     L: float
@@ -115,7 +115,7 @@ class _Units:
     @classmethod
     def of(cls, model: RobotModel) -> _Units:
         sc = GaitScale.of(model)
-        return cls(*(float(f"{sc.ratio(u):.12g}") for u in ("L", "t", "mgL")))
+        return cls(*(sc.exact_ratio(u) for u in ("L", "t", "mgL")))
 
     @property
     def force(self) -> float:

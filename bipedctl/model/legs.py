@@ -156,3 +156,9 @@ class RobotScale:
     def ratio(self, unit: str) -> float:
         length, time = self.leg_length / HUMAN_LEG, self.time / HUMAN_TIME
         return {"L": length, "mgL": self.weight * self.leg_length / HUMAN_MGL, "t": time, "v": length / time}[unit]
+
+    def exact_ratio(self, unit: str) -> float:
+        """``ratio`` to 12 significant digits: exactly 1 for the human itself (its weight is a
+        sum of link masses, 1 only up to rounding), so that values carried by it stay the
+        human's to the last bit."""
+        return float(f"{self.ratio(unit):.12g}")

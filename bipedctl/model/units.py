@@ -7,15 +7,15 @@ from __future__ import annotations
 
 from bipedctl.config.contact import ROBOT_UNITS, ContactSpec, MujocoContactSpec
 from bipedctl.config.robot import RobotSpec
-from bipedctl.model.legs import HUMAN_LEG, HUMAN_MGL, HUMAN_TIME, RobotScale
+from bipedctl.model.legs import RobotScale
 
 
 def in_robot_units(contact: ContactSpec | MujocoContactSpec, robot: RobotSpec):
     """``contact`` with its open fields filled for ``robot`` (validated again: the MuJoCo
     time constant against the time step)."""
     sc = RobotScale.of(robot)
-    length, time = sc.leg_length / HUMAN_LEG, sc.time / HUMAN_TIME
-    force = sc.weight * sc.leg_length / HUMAN_MGL / length
+    length, time = sc.exact_ratio("L"), sc.exact_ratio("t")
+    force = sc.exact_ratio("mgL") / length
 
     def ratio(unit) -> float:
         if unit == "stiffness":  # k δ^e is a force
@@ -23,8 +23,6 @@ def in_robot_units(contact: ContactSpec | MujocoContactSpec, robot: RobotSpec):
         a, b, c = unit
         return length**a * force**b * time**c
 
-    # ratios to 12 digits: the human's own (sums of link masses) are 1 up to rounding, and
-    # its defaults must stay exactly the values its results were computed with
-    fill = {k: value * float(f"{ratio(unit):.12g}") for k, (value, unit) in ROBOT_UNITS.items()
+    fill = {k: value * ratio(unit) for k, (value, unit) in ROBOT_UNITS.items()
             if k in type(contact).model_fields and getattr(contact, k) is None}
     return type(contact).model_validate(contact.model_dump() | fill)
