@@ -25,10 +25,11 @@ def test_drop_test_settles_at_millimetre_penetration(study, orbit):
     """Straight legs held by a passive spring–damper law, dropped from 2 cm: the stored energy
     (T + V + joint springs + contact springs) never increases, and the robot comes to rest on
     both feet with each carrying half the weight at the static Hunt–Crossley penetration."""
-    m, c = study.model, ContactSpec()
+    m = study.model
     kp, kd = 2000.0, 50.0
     law = posture_law(m, np.zeros(m.n), kp, kd)
-    sim = CompliantSimulator(m, orbit, study.layout, study.layout.xi0, c, laws={"R": law, "L": law})
+    sim = CompliantSimulator(m, orbit, study.layout, study.layout.xi0, ContactSpec(), laws={"R": law, "L": law})
+    c = sim.contact  # the default ground in this robot's units
     nt, ne = m.n_translation, m.n_ext
     qe = np.zeros(ne)
     foot_z = float(np.array(m.floating.feet(qe)[0])[2, 0])

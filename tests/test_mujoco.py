@@ -136,6 +136,7 @@ def test_export_mjcf_compiles(tmp_path):
     ("time_constant: -1\n", "time_constant"),
     ("foot_radius: 0.01\nfoot_radious: 0.02\n", "foot_radious"),
     ("time_constant: 0.0001\ntimestep: 0.001\n", "below 2 × timestep"),
+    ("timestep: 0.003\n", "below 2 × timestep"),  # against the default time constant, in the robot's units
     ("friction: [1, 2\n", "invalid YAML"),
 ])
 def test_bad_mujoco_contact_file_exits_2_and_writes_nothing(tmp_path, text, key):

@@ -63,12 +63,12 @@ class MujocoContactSpec(BaseModel):
 
     @model_validator(mode="after")
     def _rates(self) -> MujocoContactSpec:
-        if None in (self.time_constant, self.timestep, self.control_period):
-            return self  # checked once the robot's units fill them (bipedctl.model.units)
-        if self.time_constant < 2 * self.timestep:
+        # each pair checked once both are known (open ones are filled in the robot's units,
+        # bipedctl.model.units, and checked again there)
+        if None not in (self.time_constant, self.timestep) and self.time_constant < 2 * self.timestep:
             raise ValueError(f"time_constant {self.time_constant} s is below 2 × timestep "
                              f"({2 * self.timestep} s): MuJoCo would silently stiffen it")
-        if self.control_period < self.timestep:
+        if None not in (self.control_period, self.timestep) and self.control_period < self.timestep:
             raise ValueError("control_period must not be shorter than timestep")
         return self
 

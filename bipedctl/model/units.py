@@ -5,7 +5,10 @@ penetration in L, the same dimensionless damping and the same control rate per â
 
 from __future__ import annotations
 
+from pydantic import ValidationError
+
 from bipedctl.config.contact import ROBOT_UNITS, ContactSpec, MujocoContactSpec
+from bipedctl.config.errors import ConfigError
 from bipedctl.config.robot import RobotSpec
 from bipedctl.model.legs import RobotScale
 
@@ -25,4 +28,10 @@ def in_robot_units(contact: ContactSpec | MujocoContactSpec, robot: RobotSpec):
 
     fill = {k: value * ratio(unit) for k, (value, unit) in ROBOT_UNITS.items()
             if k in type(contact).model_fields and getattr(contact, k) is None}
-    return type(contact).model_validate(contact.model_dump() | fill)
+    try:
+        return type(contact).model_validate(contact.model_dump() | fill)
+    except ValidationError as exc:  # a given value against a default in this robot's units
+        err = exc.errors()[0]
+        raise ConfigError("contact", ".".join(str(p) for p in err["loc"]),
+                          f"{err['msg']} (with the open fields in this robot's units: "
+                          + ", ".join(f"{k} = {v:.3g}" for k, v in fill.items()) + ")") from None
