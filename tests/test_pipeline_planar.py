@@ -95,6 +95,22 @@ def test_design_exp_then_h2_through_the_cli(cache, tmp_path):
     assert set(ctrl["subsystems"]) == {"human", "prosthesis"}
 
 
+def test_exp_step_iterations_reach_every_step(tmp_path):
+    """The study's exp.step_iterations is Ipopt's cap in every BMI step: at 2 no step can
+    reach the convergence tolerance, and the report says so step by step."""
+    study = yaml.safe_load(STUDY.read_text())
+    root = STUDY.parent
+    for key in ("robot", "gait", "controller"):
+        study[key] = str((root / study[key]).resolve())
+    study["exp"] = dict(study.get("exp", {})) | {"step_iterations": 2, "max_iter": 2}
+    (tmp_path / "study.yaml").write_text(yaml.safe_dump(study))
+    res = runner.invoke(app, ["design", "exp", str(tmp_path / "study.yaml"), "--out", str(tmp_path / "o")])
+    assert res.exit_code in (0, 1), res.output
+    steps = json.loads((tmp_path / "o" / "report.json").read_text())["iterations"]
+    assert steps and all(r["solver_status"] == "Maximum_Iterations_Exceeded" and r["solver_iterations"] == 2
+                         for r in steps)
+
+
 def test_bad_study_inputs(tmp_path):
     bad = tmp_path / "study.yaml"
     bad.write_text("name: x\nrobot: r.yaml\ngait: g.yaml\ncontroller: c.yaml\nbogus: 1\n")

@@ -182,17 +182,19 @@ def _next_w(w: float, scale: float, w_max: float) -> float:
 def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "relaxed",
                max_iter: int = 10, target_rho: float = 1.0, solver: ExpStepSolver | None = None,
                on_iteration: Callback | None = None, history: list[IterationRecord] | None = None,
-               scale: np.ndarray | None = None, certify: Certifier | None = None) -> DesignResult:
+               scale: np.ndarray | None = None, certify: Certifier | None = None,
+               step_iterations: int = 300) -> DesignResult:
     """Exponential design (Section IV): iterate until ρ(A(ξ)) < target_rho.
 
     ``history`` resumes an interrupted run whose last iterate is ``xi0``; ``scale`` (one
     positive number per free parameter) sets the units of ‖Δξ‖ in the step (25);
-    ``certify`` evaluates Theorem 2 at every iterate (see :mod:`bipedctl.bmi.certify`).
+    ``certify`` evaluates Theorem 2 at every iterate (see :mod:`bipedctl.bmi.certify`);
+    ``step_iterations`` is Ipopt's cap per step (for the default solver).
     """
     xi = np.array(xi0, dtype=float)
     d = np.ones(len(plant.free)) if scale is None else np.asarray(scale, dtype=float)
     lin = plant(xi)
-    solver = solver or ExpStepSolver(lin.n, lin.p, w=w, mode=mode)
+    solver = solver or ExpStepSolver(lin.n, lin.p, w=w, mode=mode, max_iter=step_iterations)
     records = list(history or [])
     initial = Evaluation.of(lin)  # of the resumed point when resuming; fixed below
     status, reason = "not_converged", f"maximum iterations ({max_iter}) reached"

@@ -25,6 +25,11 @@ class ExpDesign(Strict):
     # "bmi": the iteration (29) of BMI steps; "bfgs": BFGS on ρ(A(ξ)) itself (bmi/direct.py)
     method: Literal["bmi", "bfgs"] = "bmi"
     bfgs_iterations: PositiveInt = 300
+    # Ipopt's cap per BMI step. At 300 the 3D default's first step ends at the cap, and the
+    # design path then depends on the BLAS thread count (1 thread: ρ 0.6116 in 6 steps;
+    # 2: 0.911 after 15, not converged). At 3000 every step solves (462–1032 iterations for
+    # the first) and 1 and 2 threads give the same path, ρ 0.6491 in 7 steps (33 s / 96 s).
+    step_iterations: PositiveInt = 300
 
 
 class H2Design(Strict):
