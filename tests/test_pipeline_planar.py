@@ -95,20 +95,29 @@ def test_design_exp_then_h2_through_the_cli(cache, tmp_path):
     assert set(ctrl["subsystems"]) == {"human", "prosthesis"}
 
 
-def test_exp_step_iterations_reach_every_step(tmp_path):
-    """The study's exp.step_iterations is Ipopt's cap in every BMI step: at 2 no step can
-    reach the convergence tolerance, and the report says so step by step."""
+def test_step_iterations_reach_every_step(tmp_path):
+    """The study's exp.step_iterations and h2.step_iterations are Ipopt's cap in every BMI
+    step: at 2 no step can reach the convergence tolerance, and the report says so step by
+    step (the H2 design starts from a normally designed exp controller)."""
     study = yaml.safe_load(STUDY.read_text())
     root = STUDY.parent
     for key in ("robot", "gait", "controller"):
         study[key] = str((root / study[key]).resolve())
-    study["exp"] = dict(study.get("exp", {})) | {"step_iterations": 2, "max_iter": 2}
-    (tmp_path / "study.yaml").write_text(yaml.safe_dump(study))
-    res = runner.invoke(app, ["design", "exp", str(tmp_path / "study.yaml"), "--out", str(tmp_path / "o")])
-    assert res.exit_code in (0, 1), res.output
-    steps = json.loads((tmp_path / "o" / "report.json").read_text())["iterations"]
-    assert steps and all(r["solver_status"] == "Maximum_Iterations_Exceeded" and r["solver_iterations"] == 2
-                         for r in steps)
+    capped = study | {"exp": dict(study.get("exp", {})) | {"step_iterations": 2, "max_iter": 2},
+                      "h2": dict(study.get("h2", {})) | {"step_iterations": 2, "max_iter": 2}}
+    (tmp_path / "capped.yaml").write_text(yaml.safe_dump(capped))
+    runs = [["design", "exp", str(tmp_path / "capped.yaml"), "--out", str(tmp_path / "exp")],
+            ["design", "exp", str(STUDY), "--out", str(tmp_path / "stable")],
+            ["design", "h2", str(tmp_path / "capped.yaml"), "--from", str(tmp_path / "stable"),
+             "--out", str(tmp_path / "h2")]]
+    for args in runs:
+        res = runner.invoke(app, args)
+        assert res.exit_code in (0, 1), res.output
+    for out in ("exp", "h2"):
+        steps = json.loads((tmp_path / out / "report.json").read_text())["iterations"]
+        # (an H2 step at the cap is retried in the slack form, capped the same)
+        assert steps and all(r["solver_status"].startswith("Maximum_Iterations_Exceeded")
+                             and r["solver_iterations"] == 2 for r in steps), (out, [r["solver_status"] for r in steps])
 
 
 def test_bad_study_inputs(tmp_path):

@@ -234,14 +234,15 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
               target_h2: float | None = None, rel_tol: float = 1e-3, max_rho: float = 1.0,
               solver: H2StepSolver | None = None, on_iteration: Callback | None = None,
               history: list[IterationRecord] | None = None, scale: np.ndarray | None = None,
-              certify: Certifier | None = None) -> DesignResult:
+              certify: Certifier | None = None, step_iterations: int = 300) -> DesignResult:
     """H2 design (Section V) from an exponentially stable ξ⁰: decrease ‖T_dc‖_H2 while the
     real model stays stable; stop at the target, on stagnation or after max_iter steps.
     A step is accepted only if the real H2 norm decreases and ρ(A) stays below
     max(``max_rho``, ρ of the start): the H2 step alone lets ρ creep towards 1, which
     keeps the linear H2 small but shrinks the nonlinear basin (measured on the 3D robot:
     ρ 0.66 → 0.98 and more falls under impact disturbances than the exp design).
-    ``scale`` as in :func:`design_exp`; ``certify`` evaluates Theorem 3 at every iterate."""
+    ``scale`` as in :func:`design_exp`; ``certify`` evaluates Theorem 3 at every iterate;
+    ``step_iterations`` is Ipopt's cap per step (for the default solver)."""
     xi = np.array(xi0, dtype=float)
     d = np.ones(len(plant.free)) if scale is None else np.asarray(scale, dtype=float)
     lin = plant(xi)
@@ -249,7 +250,7 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
     if initial.spectral_radius >= 1:
         return DesignResult("h2", "not_converged", "the starting design is not exponentially "
                             f"stable (ρ = {initial.spectral_radius:.4f})", initial, initial, xi)
-    solver = solver or H2StepSolver(lin.n, lin.p, lin.B.shape[1], lin.C.shape[0], w=w)
+    solver = solver or H2StepSolver(lin.n, lin.p, lin.B.shape[1], lin.C.shape[0], w=w, max_iter=step_iterations)
     records = list(history or [])
     status, reason = "max_iterations", f"maximum iterations ({max_iter}) reached"
     w_now = records[-1].w if records and records[-1].w > 0 else w

@@ -47,6 +47,7 @@ class H2Design(Strict):
     # the H2 step's solver: the Cholesky NLP of (32)-(36), or its reduced form (µ the exact
     # Lyapunov H2² of the linearized model, BFGS on Δξ alone; bmi/nonsmooth.py ReducedH2Step)
     step: Literal["cholesky", "reduced"] = "cholesky"
+    step_iterations: PositiveInt = 300  # Ipopt's cap per Cholesky step (see ExpDesign.step_iterations)
     bfgs_iterations: PositiveInt = 300
 
 
