@@ -102,20 +102,25 @@ def test_mirror_override_and_unequal_legs():
     assert any("nope" in msg for _, msg in bad.semantic_errors())
 
 
+def _renamed_study(tmp_path, robot: str, rng: np.random.Generator, extra: dict | None = None):
+    """A study in ``tmp_path`` of the shipped ``robot`` renamed at random, with its shipped
+    0.6 m/s gait and controller (the controller addresses subsystems, not joints)."""
+    twin, _ = _renamed(load_robot(config_path("robots", robot)), rng)
+    (tmp_path / "robot.yaml").write_text(yaml.safe_dump(twin.model_dump(mode="json"), sort_keys=False))
+    gait = yaml.safe_load(config_path("gaits", f"{robot}-0.6").read_text()) | {"robot": "robot.yaml"}
+    (tmp_path / "gait.yaml").write_text(yaml.safe_dump(gait))
+    (tmp_path / "controller.yaml").write_text(config_path("controllers", robot).read_text())
+    (tmp_path / "study.yaml").write_text(yaml.safe_dump(
+        {"name": "renamed", "robot": "robot.yaml", "gait": "gait.yaml", "controller": "controller.yaml"}
+        | (extra or {})))
+    return tmp_path / "study.yaml"
+
+
 def test_renamed_planar_robot_walks_the_same_orbit_and_design(tmp_path, orbit, planar_design, rng):
     from bipedctl.bmi import design_exp
     from bipedctl.cli.study import Study
 
-    spec = load_robot(config_path("robots", "biped2d"))
-    twin, new = _renamed(spec, rng)
-    (tmp_path / "robot.yaml").write_text(yaml.safe_dump(twin.model_dump(mode="json"), sort_keys=False))
-    gait = yaml.safe_load(config_path("gaits", "biped2d-0.6").read_text()) | {"robot": "robot.yaml"}
-    (tmp_path / "gait.yaml").write_text(yaml.safe_dump(gait))
-    (tmp_path / "controller.yaml").write_text(config_path("controllers", "biped2d").read_text())
-    (tmp_path / "study.yaml").write_text(yaml.safe_dump(
-        {"name": "renamed", "robot": "robot.yaml", "gait": "gait.yaml", "controller": "controller.yaml",
-         "exp": {"w": 0.1, "max_iter": 10}}))
-    st = Study.open(tmp_path / "study.yaml")
+    st = Study.open(_renamed_study(tmp_path, "biped2d", rng, {"exp": {"w": 0.1, "max_iter": 10}}))
     twin_orbit = st.orbit()
     for s in ("R", "L"):
         np.testing.assert_allclose(twin_orbit.phase(s).nodes, orbit.phase(s).nodes, atol=1e-8)
@@ -135,16 +140,8 @@ def test_renamed_3d_robot_walks_the_same_orbit_and_design(tmp_path, rng):
     from bipedctl.gait import load_gait
     from bipedctl.gait.optimize import solve_gait, to_orbit
 
-    spec = load_robot(config_path("robots", "biped3d"))
-    twin, _ = _renamed(spec, rng)
-    (tmp_path / "robot.yaml").write_text(yaml.safe_dump(twin.model_dump(mode="json"), sort_keys=False))
-    gait = yaml.safe_load(config_path("gaits", "biped3d-0.6").read_text()) | {"robot": "robot.yaml"}
-    (tmp_path / "gait.yaml").write_text(yaml.safe_dump(gait))
-    (tmp_path / "controller.yaml").write_text(config_path("controllers", "biped3d").read_text())
-    (tmp_path / "study.yaml").write_text(yaml.safe_dump(
-        {"name": "renamed", "robot": "robot.yaml", "gait": "gait.yaml", "controller": "controller.yaml"}))
     original = Study.open(config_path("studies", "biped3d-exp"))
-    renamed = Study.open(tmp_path / "study.yaml")
+    renamed = Study.open(_renamed_study(tmp_path, "biped3d", rng))
     spec_gait = load_gait(config_path("gaits", "biped3d-0.6"))
     orbits = [to_orbit(st.model, solve_gait(st.model, spec_gait)) for st in (original, renamed)]
     for s in ("R", "L"):
