@@ -423,7 +423,11 @@ class GaitNLP:
     guess: np.ndarray
     log: Callable[[str], None] | None = None
     stages: list[dict] = field(default_factory=list)
-    target_units: np.ndarray | None = None  # the units those rows are posed in
+
+    @property
+    def target_units(self) -> np.ndarray:
+        """The units the target rows are posed in (their right-hand sides move by Δtarget / unit)."""
+        return np.concatenate(self.tr.row_units)[self.target_rows]
 
     @classmethod
     def build(cls, model: RobotModel, spec: GaitSpec, warm: dict[str, np.ndarray] | None = None,
@@ -496,9 +500,7 @@ class GaitNLP:
                 v = np.maximum(lbg_[sl] - gv[sl], 0) + np.maximum(gv[sl] - ubg_[sl], 0)
                 print(f"initial guess: constraint at line {line}: max violation {v.max():.3g}")
                 i0 += size
-        row_units = np.concatenate(tr.row_units)
-        rows = np.array(target_rows)
-        return cls(solver, tr, steps, rows, (lbw, ubw, lbg_, ubg_), wg, log, target_units=row_units[rows])
+        return cls(solver, tr, steps, np.array(target_rows), (lbw, ubw, lbg_, ubg_), wg, log)
 
     def params(self, p: float, tgt: np.ndarray, weight: float = 0.0, ref: np.ndarray | None = None) -> np.ndarray:
         return np.concatenate([[p], tgt, [weight], self.guess if ref is None else ref])
