@@ -11,7 +11,7 @@ import typer
 from rich.table import Table
 
 from bipedctl.bmi.iterate import Evaluation
-from bipedctl.bmi.linear import peak_gain
+from bipedctl.bmi.linear import peak_gain, spectral_radius
 from bipedctl.cli.common import console, handles_bad_input, write_json, write_page
 from bipedctl.cli.study import Study
 from bipedctl.report.meta import provenance
@@ -46,7 +46,7 @@ def map_simulator_gap(st: Study, orbit, plant, lin, rtol: float = 1e-10) -> dict
         return out | {"reason": walk.reason}
     g = walk.samples[1] - orbit.x_star
     out["one_stride"] = float(np.abs(g).max())
-    if max(abs(np.linalg.eigvals(lin.A))) < 1:
+    if spectral_radius(lin.A) < 1:
         offset = np.linalg.solve(np.eye(lin.n) - lin.A, plant.chart_coordinates(g))
         out["fixed_point_offset"] = float(np.linalg.norm(offset))
     return out | {"seconds": time.perf_counter() - t0}
