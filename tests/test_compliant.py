@@ -103,6 +103,24 @@ def test_a_collapsing_robot_ends_the_run_with_hip_too_low(study, orbit):
     assert 0.6 < sim.min_hip_height < 0.8
 
 
+def test_a_robot_whipped_by_its_motors_ends_the_run_as_diverged(study, orbit):
+    """Constant full torque on every motor spins the legs up: the run ends when a joint rate
+    passes RATE_FACTOR × the orbit's largest, in the first step, long before CVODES would have
+    to give up on the flailing state (which once cost minutes and read as an integrator failure)."""
+    import casadi as cs
+
+    from bipedctl.sim.switching import DIVERGED, rate_limit
+
+    m = study.model
+    x = cs.MX.sym("x", 2 * m.n)
+    law = cs.Function("whip", [x], [cs.DM.ones(len(m.actuators)) * 3 * m.total_mass * m.spec.gravity])
+    sim = CompliantSimulator(m, orbit, study.layout, study.layout.xi0, laws={"R": law, "L": law})
+    r = sim.run(steps=4, keep_trajectories=True)
+    assert r.fell and r.reason == DIVERGED and r.steps <= 1
+    rates = np.abs(np.hstack(r.states)[m.n:]).max(axis=0)
+    assert rates[-1] > rate_limit(orbit) and rates[:-1].max() <= rate_limit(orbit)
+
+
 def test_next_touchdown_is_one_stride_of_the_compliant_return_map(study, orbit, robust_design):
     """From x* the compliant stride lands near x* again (the ground's own cycle is close to
     the rigid orbit for a stable design), on the touchdown section: the left foot point at

@@ -15,7 +15,7 @@ from bipedctl.cli.study import Study
 from bipedctl.config.contact import MujocoContactSpec
 from bipedctl.config.loader import config_path
 from bipedctl.model.mjcf import FOOT_GEOM, BaseMap, to_mjcf, uses_free_joint
-from bipedctl.sim.switching import HIP_TOO_LOW, NO_SWITCH, StanceSwitching
+from bipedctl.sim.switching import DIVERGED, HIP_TOO_LOW, NO_SWITCH, StanceSwitching
 
 mujoco = pytest.importorskip("mujoco")
 runner = CliRunner()
@@ -71,13 +71,20 @@ def test_mujoco_model_matches_the_projects(model, rng):
 
 def test_stance_switching_rules():
     """The rules both soft-contact simulators use: no switch before 0.4 T, the swing foot's
-    force decides, a low hip wins over a switch at the same sample, a step past 3 T is a fall."""
+    force decides, a low hip or a joint rate past the limit wins over a switch at the same
+    sample, a step past 3 T is a fall."""
     sw = StanceSwitching(step_time=0.5, switch_force=100.0, min_hip_height=0.7, theta_gain=np.array([1.0, 0.0]),
                          theta_mid=0.1)
     t = np.array([0.1, 0.2, 0.3])
     forces = np.array([[700.0, 700, 700], [0, 50, 150]])  # right, left
     assert sw.scan(t, forces, np.full(3, 0.9)) == (2, "switch")
     assert sw.scan(t, forces, np.array([0.9, 0.9, 0.6])) == (2, HIP_TOO_LOW)
+    assert sw.scan(t, forces, np.full(3, 0.9), np.array([1.0, 2.0, 3.0])) == (2, "switch")  # no limit set
+    fast = StanceSwitching(step_time=0.5, switch_force=100.0, min_hip_height=0.7, theta_gain=np.array([1.0, 0.0]),
+                           theta_mid=0.1, max_rate=2.5)
+    assert fast.scan(t, forces, np.full(3, 0.9), np.array([1.0, 2.0, 3.0])) == (2, DIVERGED)
+    assert fast.scan(t, forces, np.full(3, 0.9), np.array([1.0, 2.6, 1.0])) == (1, DIVERGED)
+    assert fast.scan(t, forces, np.array([0.9, 0.6, 0.9]), np.array([1.0, 2.6, 1.0])) == (1, HIP_TOO_LOW)
     assert sw.switch(0.3) == "L" and not sw.sampled
     assert sw.scan(np.array([0.4]), np.array([[500.0], [700]]), np.array([0.9])) == (0, None)  # 0.1 s < 0.4 T
     assert sw.section_index(np.array([[0.05, 0.1, 0.2], [0, 0, 0]])) == 1 and sw.sampled

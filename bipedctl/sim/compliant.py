@@ -78,12 +78,15 @@ class CompliantSimulator:
         k_per = max(1, round(chunk / c.control_period))
         grid = c.control_period * np.arange(1, k_per + 1)
         self.chunk = float(grid[-1])
-        opts = {"abstol": c.atol, "reltol": c.rtol, "max_num_steps": 100000}
+        # a chunk takes 20–250 steps while walking; a state blowing up is caught by the
+        # switching's rate limit, so the cap only bounds the work on the way there
+        opts = {"abstol": c.atol, "reltol": c.rtol, "max_num_steps": 20000}
         self.F = cs.integrator("compliant", "cvodes", {"x": X, "p": stance, "ode": ode}, 0.0, grid, opts)
         vcom = cs.jacobian(m.floating.com(qe), X) @ cs.vertcat(qde, cs.MX.zeros(ne + 4))
-        # per grid point: F_n right, F_n left, base height, penetration; COM velocity
+        # per grid point: F_n right, F_n left, base height, penetration, largest |q̇_i|; COM velocity
         pen = cs.fmax(0, -cs.fmin(feet[0][2], feet[1][2]))
-        self.monitor = cs.Function("monitor", [X], [cs.vertcat(fns[0], fns[1], qe[nt - 1], pen), vcom]
+        rate = cs.mmax(cs.fabs(qde[nt:]))
+        self.monitor = cs.Function("monitor", [X], [cs.vertcat(fns[0], fns[1], qe[nt - 1], pen, rate), vcom]
                                    ).map(k_per)
         self.mid_state = section_state(orbit)  # the samples' section: mid left stance
         qs = cs.MX.sym("qe", ne)
@@ -100,7 +103,7 @@ class CompliantSimulator:
         return np.concatenate([qe, qde, np.zeros(4)])
 
     def integrate(self, X: np.ndarray, duration: float, stance: str = "R") -> tuple[np.ndarray, np.ndarray]:
-        """States and monitor rows (F_n right, F_n left, base height, penetration) on the
+        """States and monitor rows (F_n right, F_n left, base height, penetration, rate) on the
         control-period grid over ``duration`` (whole chunks), one stance law throughout."""
         states, mons = [], []
         for _ in range(max(1, round(duration / self.chunk))):
@@ -126,7 +129,7 @@ class CompliantSimulator:
                 return None
             mon = np.array(self.monitor(out)[0])
             grid_t = t + self.control_period * np.arange(1, out.shape[1] + 1)
-            j, event = sw.scan(grid_t, mon[:2], mon[2])
+            j, event = sw.scan(grid_t, mon[:2], mon[2], mon[4])
             if event not in (None, "switch"):
                 return None
             if sw.done >= 2:  # right stance again: watch the left foot come down
@@ -165,7 +168,7 @@ class CompliantSimulator:
             mon, vcom = (np.array(a) for a in self.monitor(out))
             max_pen = max(max_pen, float(mon[3].max()))
             grid_t = t + self.control_period * np.arange(1, out.shape[1] + 1)
-            j, event = sw.scan(grid_t, mon[:2], mon[2])
+            j, event = sw.scan(grid_t, mon[:2], mon[2], mon[4])
             X, t = out[:, j].copy(), float(grid_t[j])
             k = sw.section_index(out[nt:ne, : j + 1])
             if k is not None:

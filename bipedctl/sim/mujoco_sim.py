@@ -23,7 +23,7 @@ from bipedctl.model.robot import RobotModel
 from bipedctl.model.units import in_robot_units
 from bipedctl.sim.law import PhaseLaw
 from bipedctl.sim.rigid import SimulationResult, hip_height_limit
-from bipedctl.sim.switching import PhaseLog, StanceSwitching, section_state
+from bipedctl.sim.switching import PhaseLog, StanceSwitching, rate_limit, section_state
 
 
 class MujocoMissing(RuntimeError):
@@ -139,7 +139,8 @@ class MujocoSimulator:
             x = np.concatenate([qe[nt:], qde[nt:]])
             if d.ncon:
                 max_pen = max(max_pen, float(-min(0.0, d.contact.dist.min())))
-            _, event = sw.scan(np.array([t]), self.normal_forces()[:, None], np.array([qe[nt - 1]]))
+            _, event = sw.scan(np.array([t]), self.normal_forces()[:, None], np.array([qe[nt - 1]]),
+                               np.abs(qde[nt:]).max(keepdims=True))
             if sw.section_index(x[:n, None]) is not None:
                 samples.append(x)
                 vcoms.append(self._vcom(qe, qde)[0])
@@ -189,6 +190,7 @@ class MujocoStrideMap:
         self.dt = float(sim.mj.opt.timestep)
         self.threshold = sim.contact.switch_force * sim.weight
         self.T = sim.orbit.T
+        self.max_rate = rate_limit(sim.orbit)
         self._mj = mj
 
     def stride(self, x: np.ndarray, max_time: float | None = None) -> np.ndarray:
@@ -219,7 +221,8 @@ class MujocoStrideMap:
                 stance, t_switch, switches = other, t + (1 - alpha) * self.dt, switches + 1
             t += self.dt
             qe, qde = sim.extended()
-            if not np.all(np.isfinite(qde)) or qe[nt - 1] < sim.min_hip_height:
+            rate = np.abs(qde[nt:]).max()
+            if not np.isfinite(rate) or qe[nt - 1] < sim.min_hip_height or rate > self.max_rate:
                 raise Fell("the robot fell within the stride")
             x_new = np.concatenate([qe[nt:], qde[nt:]])
             new_height = d.geom_xpos[sim.feet[1]][2] - self.radius  # of x_k

@@ -3,7 +3,10 @@
 The controller does not see an impact: it switches from the stance-s law to the other one
 when the swing foot's normal force exceeds a fraction of the body weight, no sooner than
 0.4 T after the last switch (the lifting foot's unloading is not a touchdown). A hip below
-the limit is a fall; so is a step that never ends (3 T). The Poincaré samples of these
+the limit is a fall; so are joint rates beyond ``RATE_FACTOR`` × the orbit's largest (a state
+that has left the gait and is blowing up: caught before the integrator drowns in it, which
+cost minutes of CVODES work per fall and read as "the integrator failed") and a step that
+never ends (3 T). The Poincaré samples of these
 gaits are taken at mid left stance (θ_L at the middle of its range): the touchdown is a
 fast transient, a poor place to sample.
 """
@@ -19,6 +22,14 @@ from bipedctl.model.robot import OTHER
 
 HIP_TOO_LOW = "fell: hip too low"
 NO_SWITCH = "fell: no stance switch within the time limit"
+RATE_FACTOR = 4.0
+DIVERGED = f"fell: joint rates beyond {RATE_FACTOR:g}× the orbit's (diverged)"
+
+
+def rate_limit(orbit: Orbit) -> float:
+    """``RATE_FACTOR`` × the largest |q̇_i| on the orbit (pinned coordinates)."""
+    n = orbit.x_star.size // 2
+    return RATE_FACTOR * float(max(np.abs(orbit.phase(s).nodes[n:]).max() for s in ("R", "L")))
 
 
 @dataclass
@@ -30,6 +41,7 @@ class StanceSwitching:
     min_hip_height: float  # [m]
     theta_gain: np.ndarray  # c of θ_L = c·q
     theta_mid: float
+    max_rate: float = np.inf  # [rad/s] a larger |q̇_i| is a fall (see rate_limit)
     stance: str = "R"
     t_switch: float = -np.inf  # the first switch is the touchdown at t = 0
     done: int = 0
@@ -40,17 +52,23 @@ class StanceSwitching:
     def for_orbit(cls, orbit: Orbit, weight: float, switch_fraction: float, min_hip_height: float):
         left = orbit.phase("L")
         return cls(orbit.T, switch_fraction * weight, min_hip_height, np.asarray(left.law.c, dtype=float),
-                   float(np.mean(orbit.theta_range)))
+                   float(np.mean(orbit.theta_range)), rate_limit(orbit))
 
-    def scan(self, times: np.ndarray, normal_forces: np.ndarray, hip_heights: np.ndarray) -> tuple[int, str | None]:
-        """The first event among samples at ``times`` (normal forces (2, k): right, left):
-        (its index, "switch" or a fall reason), or (the last index, None)."""
+    def scan(self, times: np.ndarray, normal_forces: np.ndarray, hip_heights: np.ndarray,
+             rates: np.ndarray | None = None) -> tuple[int, str | None]:
+        """The first event among samples at ``times`` (normal forces (2, k): right, left;
+        ``rates`` the largest |q̇_i| of each sample): (its index, "switch" or a fall reason),
+        or (the last index, None). A fall wins over a switch at the same sample."""
         swing = normal_forces[1 if self.stance == "R" else 0]
-        low = np.flatnonzero(hip_heights < self.min_hip_height)
+        falls = [(int(i[0]), why) for i, why in
+                 ((np.flatnonzero(hip_heights < self.min_hip_height), HIP_TOO_LOW),
+                  (np.flatnonzero(rates > self.max_rate) if rates is not None else np.array([]), DIVERGED))
+                 if i.size]
         ready = (times - self.t_switch > 0.4 * self.step_time) & (swing > self.switch_force)
         hit = np.flatnonzero(ready)
-        if low.size and (not hit.size or low[0] <= hit[0]):
-            return int(low[0]), HIP_TOO_LOW
+        first_fall = min(falls, default=None)
+        if first_fall and (not hit.size or first_fall[0] <= hit[0]):
+            return first_fall
         if hit.size:
             return int(hit[0]), "switch"
         if times[-1] - max(self.t_switch, 0.0) > 3 * self.step_time:
