@@ -130,7 +130,7 @@ def test_next_touchdown_is_one_stride_of_the_compliant_return_map(study, orbit, 
     sim = CompliantSimulator(study.model, orbit, study.layout, robust_design.xi)
     y = sim.next_touchdown(orbit.x_star)
     n = study.model.n
-    assert y is not None and 0 < np.linalg.norm(y - orbit.x_star) < 0.2
+    assert y is not None and 0 < np.linalg.norm(y - orbit.x_star) < 0.3  # 0.23 (rates of 5 rad/s)
     qe, _ = study.model.pinned("R").base(y[:n], y[n:])
     left = float(np.array(study.model.floating.feet(qe)[1])[2, 0])
     right = float(np.array(study.model.floating.feet(qe)[0])[2, 0])
@@ -138,3 +138,24 @@ def test_next_touchdown_is_one_stride_of_the_compliant_return_map(study, orbit, 
     pool = CompliantStrides(study.model, orbit, study.layout, sim.contact)
     (y2,) = pool(robust_design.xi, [orbit.x_star])
     np.testing.assert_allclose(y2, y, atol=1e-9)
+
+
+def test_the_compliant_stride_map_is_continuous_for_finite_differences(study, orbit, planar_plant):
+    """The stance switch is placed where the swing foot's force crosses the threshold, not on
+    the control grid. On the grid, P(x* + s v) jumped by 3.5× its typical increment wherever
+    the switch moved to the next grid point, and central differences at steps 1e-3 and 3e-4
+    gave slopes 85 and 157; now the increments are even and the slopes agree."""
+    sim = CompliantSimulator(study.model, orbit, study.layout, study.layout.xi0)
+    n = study.model.n
+    v = np.zeros(2 * n)
+    v[n:] = np.random.default_rng(1).normal(size=n)
+    v /= np.linalg.norm(v)
+
+    def chart(s):
+        return planar_plant.chart_coordinates(sim.next_touchdown(orbit.x_star + s * v) - orbit.x_star)
+
+    ys = np.array([chart(s) for s in np.linspace(-1e-3, 1e-3, 11)])
+    inc = np.linalg.norm(np.diff(ys, axis=0), axis=1)
+    assert inc.max() < 2 * np.median(inc)
+    slopes = [np.linalg.norm(chart(h) - chart(-h)) / (2 * h) for h in (1e-3, 3e-4)]
+    assert slopes[0] == pytest.approx(slopes[1], rel=0.15)

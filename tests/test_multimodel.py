@@ -8,6 +8,7 @@ import pytest
 from bipedctl.bmi import design_exp, h2_norm, spectral_radius
 from bipedctl.bmi.plants import MatrixPlant, StackedPlant, block_diagonal
 from bipedctl.poincare.measured import MeasuredPlant, dominant_part
+from bipedctl.poincare.stride import FlowDiverged
 
 
 def _pair(seed=0):
@@ -69,6 +70,27 @@ def test_measured_plant_recovers_the_rigid_jacobian(planar_plant, study):
     assert spectral_radius(mp(xi).A) == pytest.approx(spectral_radius(lin.A), rel=1e-4)  # cached; FD: 3.5e-5
     red = MeasuredPlant(planar_plant, strides, step=1e-4, modes=2)(xi)
     assert red.n in (2, 3) and spectral_radius(red.A) == pytest.approx(spectral_radius(lin.A), rel=1e-4)
+
+
+def test_a_map_without_a_reachable_fixed_point_makes_the_model_unusable(planar_plant, study):
+    """Strides with noise above the acceptance residual: Newton cannot get below ``accept``,
+    and a Jacobian measured off the cycle is not used (NaN, which the BMI rejects)."""
+    rng = np.random.default_rng(0)
+
+    def noisy(x_xi, states):
+        out = []
+        for x in states:
+            try:
+                out.append(planar_plant.stride(x, x_xi) + 0.05 * rng.normal(size=x.size))
+            except FlowDiverged:  # a simulator's fall
+                out.append(None)
+        return out
+
+    xi = study.layout.xi0
+    mp = MeasuredPlant(planar_plant, noisy, step=1e-2, modes=None)
+    lin = mp(xi)
+    assert mp.report(xi).residual > mp.accept and np.isnan(lin.A).all()
+    assert mp.report(xi) is mp.last  # the report behind the cached model, not a re-measurement
 
 
 def test_a_falling_stride_makes_the_model_unusable(planar_plant, study):

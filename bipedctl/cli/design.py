@@ -83,8 +83,8 @@ def _models_report(plant, xi: np.ndarray) -> dict | None:
     out = {}
     for name, p, lin in zip(plant.names, plant.plants, plant.models(xi), strict=True):
         out[name] = {"spectral_radius": spectral_radius(lin.A)}
-        if getattr(p, "last", None) is not None:
-            out[name]["fixed_point"] = p.last.__dict__
+        if hasattr(p, "report"):  # a measured model: its fixed point at this ξ
+            out[name]["fixed_point"] = p.report(xi).__dict__
     return out
 
 

@@ -14,6 +14,10 @@ allows: finite differences of the simulator's own stride map around its own fixe
   the rigid one mostly at the touchdown, which ξ hardly affects; the single-support flows
   that ξ acts on are the same). The BMI judges every step by the *measured* A_j at the new
   ξ, so this approximation can slow a step down but not let a bad one through.
+* A ξ at which Newton does not reach the fixed point (residual above ``accept``) gives a NaN
+  model, as a fall does: A_j off the cycle is not the Jacobian of the walk the design is for.
+  (Accepting it once let a design "converge" at ρ_j 0.87 on a linearization 0.06 off its
+  cycle; measured afresh there, ρ_j was 1.4–1.7 and the walk diverged within 5 strides.)
 """
 
 from __future__ import annotations
@@ -49,8 +53,9 @@ class MeasuredPlant:
     strides: Strides
     step: float = 1e-3  # finite-difference step in the balanced chart
     modes: int | None = 6  # keep the dominant invariant subspace of A_j (None: all of A_j)
-    newton: int = 4
+    newton: int = 6
     tol: float = 1e-6
+    accept: float = 2e-2  # largest fixed-point residual (balanced chart) whose A_j is used
     last: FixedPointReport | None = None
     _x_ref: np.ndarray | None = None
     _cache: dict = field(default_factory=dict)
@@ -75,7 +80,7 @@ class MeasuredPlant:
     def __call__(self, xi: np.ndarray) -> Linearization:
         key = np.asarray(xi).tobytes()
         if key in self._cache:
-            return self._cache[key]
+            return self._cache[key][0]
         lin = self.rigid(xi)
         U, d, _ = self.rigid.balanced_chart()
         x_ref = (self._x_ref if self._x_ref is not None else self.rigid.x_star).copy()
@@ -110,7 +115,14 @@ class MeasuredPlant:
         self._x_ref = x_ref + U @ (d * z)
         dist = float(np.linalg.norm(self.rigid.chart_coordinates(self._x_ref - self.rigid.x_star)))
         rep = FixedPointReport(float(np.linalg.norm(r)), dist, it, strides, spectral_radius(J))
-        return self._store(key, lin, J, rep)
+        return self._store(key, lin, J if rep.residual <= self.accept else None, rep)
+
+    def report(self, xi: np.ndarray) -> FixedPointReport:
+        """The fixed-point search behind the model at ξ."""
+        key = np.asarray(xi).tobytes()
+        if key not in self._cache:
+            self(xi)
+        return self._cache[key][1]
 
     def _store(self, key, lin: Linearization, J, rep: FixedPointReport) -> Linearization:
         if J is None:
@@ -125,7 +137,7 @@ class MeasuredPlant:
         self.last = rep
         if len(self._cache) > 8:
             self._cache.clear()
-        self._cache[key] = out
+        self._cache[key] = (out, rep)
         return out
 
 

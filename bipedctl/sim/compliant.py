@@ -82,12 +82,15 @@ class CompliantSimulator:
         # switching's rate limit, so the cap only bounds the work on the way there
         opts = {"abstol": c.atol, "reltol": c.rtol, "max_num_steps": 20000}
         self.F = cs.integrator("compliant", "cvodes", {"x": X, "p": stance, "ode": ode}, 0.0, grid, opts)
+        h = cs.MX.sym("h")  # one step of any length h ≤ a control period (time scaled to [0, 1])
+        self.F_short = cs.integrator("compliant_short", "cvodes", {"x": X, "p": cs.vertcat(stance, h), "ode": h * ode},
+                                     0.0, 1.0, opts)
         vcom = cs.jacobian(m.floating.com(qe), X) @ cs.vertcat(qde, cs.MX.zeros(ne + 4))
         # per grid point: F_n right, F_n left, base height, penetration, largest |q̇_i|; COM velocity
         pen = cs.fmax(0, -cs.fmin(feet[0][2], feet[1][2]))
         rate = cs.mmax(cs.fabs(qde[nt:]))
-        self.monitor = cs.Function("monitor", [X], [cs.vertcat(fns[0], fns[1], qe[nt - 1], pen, rate), vcom]
-                                   ).map(k_per)
+        self._monitor_one = cs.Function("monitor", [X], [cs.vertcat(fns[0], fns[1], qe[nt - 1], pen, rate), vcom])
+        self.monitor = self._monitor_one.map(k_per)
         self.mid_state = section_state(orbit)  # the samples' section: mid left stance
         qs = cs.MX.sym("qe", ne)
         self._left_height = cs.Function("left_height", [qs], [m.floating.feet(qs)[1][2]])
@@ -121,7 +124,7 @@ class CompliantSimulator:
         ne = self.ne
         X = self.initial_state(np.asarray(x0, dtype=float))
         sw = StanceSwitching.for_orbit(self.orbit, self.weight, self.contact.switch_force, self.min_hip_height)
-        t, prev = 0.0, None
+        t, prev, forces = 0.0, None, np.array(self._monitor_one(X)[0])[:2, 0]
         while t < 4 * self.T:
             try:
                 out = np.array(self.F(x0=X, p=float(sw.stance == "L"))["xf"])
@@ -139,11 +142,33 @@ class CompliantSimulator:
                         a = prev[0] / (prev[0] - h)
                         return self.pinned(prev[1] + a * (out[:, i] - prev[1]))
                     prev = (h, out[:, i])
-            X, t = out[:, j].copy(), float(grid_t[j])
             if event == "switch":
+                before = (out[:, j - 1], mon[:2, j - 1], grid_t[j - 1]) if j else (X, forces, t)
+                try:
+                    X, t = self._switch_point(sw, *before, mon[:2, j])
+                except RuntimeError:
+                    return None
                 sw.switch(t)
                 prev = None
+            else:
+                X, t = out[:, j].copy(), float(grid_t[j])
+            forces = np.array(self._monitor_one(X)[0])[:2, 0]
         return None
+
+    def _switch_point(self, sw: StanceSwitching, X0: np.ndarray, f0: np.ndarray, t0: float,
+                      f1: np.ndarray) -> tuple[np.ndarray, float]:
+        """The state and time where the swing foot's force crosses the threshold inside the
+        control period after (X0, t0): linear in the forces at its ends, integrated exactly
+        with the old law. A switch on the control grid makes the stride map jump wherever the
+        switch moves to the next grid point (jumps 2.5× the map's local slope per 0.2 mrad/s
+        on the planar robot), which finite differences read as a wrong Jacobian."""
+        k = 1 if sw.stance == "R" else 0
+        a = float(np.clip((sw.switch_force - f0[k]) / (f1[k] - f0[k]), 0.0, 1.0)) if f1[k] != f0[k] else 1.0
+        h = a * self.control_period
+        if h <= 0:
+            return X0.copy(), t0
+        X = np.array(self.F_short(x0=X0, p=[float(sw.stance == "L"), h])["xf"]).ravel()
+        return X, t0 + h
 
     def pinned(self, X: np.ndarray) -> np.ndarray:
         ne, nt = self.ne, self.nt
