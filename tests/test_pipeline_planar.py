@@ -65,7 +65,7 @@ def test_jacobians_against_finite_differences(plant, orbit, study):
         assert np.abs((Bp - Bm) / 2e-5 - dB[k]).max() < 1e-5 * max(np.abs(dB[k]).max(), 1e-12)
 
 
-def test_design_exp_then_h2_through_the_cli(cache, tmp_path):
+def test_design_exp_then_h2_through_the_cli(cache, tmp_path, orbit):
     exp_dir = tmp_path / "exp"
     res = runner.invoke(app, ["design", "exp", str(STUDY), "--out", str(exp_dir)])
     assert res.exit_code == 0, res.output
@@ -91,6 +91,10 @@ def test_design_exp_then_h2_through_the_cli(cache, tmp_path):
     # RK4 error (not zero: two integrations), and the continuous loop's fixed point is near x*
     gap = an_rep["map_simulator_gap"]
     assert 1e-10 < gap["one_stride"] < 1e-5 and gap["fixed_point_offset"] < 1e-4
+    margins = an_rep["within_step_margins"]  # both phases: positive sizes, times within the step
+    assert [m["stance"] for m in margins] == ["R", "L"]
+    for m in margins:
+        assert all(v > 0 if not k.endswith("_time") else 0 <= v < orbit.T for k, v in m.items() if k != "stance")
     ctrl = yaml.safe_load((exp_dir / "controller.yaml").read_text())
     assert set(ctrl["subsystems"]) == {"human", "prosthesis"}
 

@@ -14,6 +14,8 @@ from bipedctl.bmi.iterate import Evaluation
 from bipedctl.bmi.linear import peak_gain, spectral_radius
 from bipedctl.cli.common import console, handles_bad_input, write_json, write_page
 from bipedctl.cli.study import Study
+from bipedctl.gait import load_gait
+from bipedctl.poincare.margins import within_step_margins
 from bipedctl.report.meta import provenance
 from bipedctl.report.plots import eigenvalue_plot
 
@@ -68,6 +70,7 @@ def analyze(study: StudyArg = None,
     ev = Evaluation.of(lin)
     gain, k_gain = peak_gain(plant.in_section_chart(lin.A))
     gap = map_simulator_gap(st, orbit, plant, lin)
+    margins = within_step_margins(plant, st.layout.xi0, load_gait(st.paths["gait"]).friction)
     console.print(eigen_table(f"{st.spec.name}: dominant eigenvalues of A(ξ)", ev))
     console.print(f"ρ(A) = {ev.spectral_radius:.5f}, ‖T_dc‖_H2 = {ev.h2_norm:.5g}, "
                   f"fixed-point residual ‖P(x*) − x*‖∞ = {residual:.2e}, "
@@ -82,12 +85,19 @@ def analyze(study: StudyArg = None,
                       + (f"{gap['fixed_point_offset']:.2e} from x* (balanced chart)"
                          if gap["fixed_point_offset"] is not None else "not attracting (ρ ≥ 1)")
                       + f": the RK4 error of the {gap['steps_per_phase']}-step grid")
+    for m in margins:
+        console.print(f"{m.stance} stance, to first order: the friction cone closes at a post-impact velocity "
+                      f"error of {m.friction_closing:.3g} rad/s ({m.friction_closing_time:.3f} s into the step) "
+                      f"or a post-impact state error of {m.friction_closing_state:.3g} "
+                      f"({m.friction_closing_state_time:.3f} s); the foot unloads at {m.normal_closing:.3g} rad/s "
+                      f"or {m.normal_closing_state:.3g}")
     out.mkdir(parents=True, exist_ok=True)
     eigenvalue_plot(out / "eigenvalues.png", {"A(ξ)": np.linalg.eigvals(lin.A)})
     write_json(out / "report.json", {
         "study": st.spec.name, "initial": ev.__dict__, "fixed_point_residual": residual,
         "peak_gain": {"value": gain, "stride": k_gain, "chart": "orthonormal basis of S, state units"},
         "dimension": lin.A.shape[0], "free_parameters": int(lin.p), "map_simulator_gap": gap,
+        "within_step_margins": [m.as_dict() for m in margins],
         "grid": plant.grid_check(st.layout.xi0) | {"refined": orbit.metrics.get("refined", 1),
                                                    "steps_per_phase": orbit.phase("R").steps},
         "all_eigenvalues": [[float(z.real), float(z.imag)]  # every eigenvalue of A, by decreasing |λ|

@@ -87,6 +87,15 @@ def _stage_functions(model: RobotModel, phase: PhaseOrbit, rate: str) -> tuple[c
     return ff, fcl
 
 
+def _tangent_stages(J: np.ndarray, h: float, I: np.ndarray) -> tuple[np.ndarray, ...]:
+    """RK4's stage derivatives K_i = ∂k_i/∂x of one step, from the stage Jacobians J (4, nx, nx)."""
+    K1 = J[0]
+    K2 = J[1] @ (I + h / 2 * K1)
+    K3 = J[2] @ (I + h / 2 * K2)
+    K4 = J[3] @ (I + h * K3)
+    return K1, K2, K3, K4
+
+
 class StancePhase:
     """Stage data of one stance phase of the orbit (independent of ξ; built once)."""
 
@@ -166,10 +175,7 @@ class StancePhase:
             g = self.G[k][:, :, acts].transpose(0, 2, 1)  # (4, P, nx)
             w = -(wq * self.E[k][:, cols] + wv * self.Ed[k][:, cols])  # (4, P, nx)
             dJ = g[:, :, :, None] * w[:, :, None, :]  # (4, P, nx, nx)
-            K1 = J1
-            K2 = J2 @ (I + h / 2 * K1)
-            K3 = J3 @ (I + h / 2 * K2)
-            K4 = J4 @ (I + h * K3)
+            K1, K2, K3, K4 = _tangent_stages(J[k], h, I)
             dK1 = dJ[0]
             dK2 = dJ[1] @ (I + h / 2 * K1) + J2 @ (h / 2 * dK1)
             dK3 = dJ[2] @ (I + h / 2 * K2) + J3 @ (h / 2 * dK2)
@@ -179,6 +185,20 @@ class StancePhase:
             Psi = Tk @ Psi + dT @ Phi
             Phi = Tk @ Phi
         return self.projection @ Phi, self.projection @ Psi
+
+    def transitions(self, xi: np.ndarray, every: int = 1) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        """(k, Φ_k, J_k) at the nodes k = 0, every, 2·every, … of the phase: Φ_k = ∂x_k/∂x_0
+        of the production map's RK4 steps and J_k = ∂ẋ/∂x of the closed loop at node k."""
+        nx, h = 2 * self.model.n, self.phase.h
+        J = self.F0 + np.einsum("nsxm,nsmy->nsxy", self.G, self.feedback(xi))
+        I = np.eye(nx)
+        Phi, out = np.eye(nx), []
+        for k in range(self.phase.steps):
+            if k % every == 0:
+                out.append((k, Phi, J[k][0]))
+            K1, K2, K3, K4 = _tangent_stages(J[k], h, I)
+            Phi = (I + h / 6 * (K1 + 2 * K2 + 2 * K3 + K4)) @ Phi
+        return out
 
     # -- nonlinear production map --------------------------------------------------------
     def flow(self, x0: np.ndarray, xi: np.ndarray) -> tuple[np.ndarray, float]:

@@ -1,0 +1,109 @@
+"""Within-step contact margins of the closed loop, and how small a disturbance closes them.
+
+Along stance phase s of the orbit the stance foot carries F(t) = (F_t, F_n) (tangential,
+normal). Its margins are the friction margin m_µ = µ F_n − ‖F_t‖ and the normal force F_n.
+A perturbation d of the post-impact velocities (the channels of d[k], Problem 2) moves the
+state at node k by Φ_k B₀ d (Φ_k = ∂x_k/∂x_0 of the production map's steps, B₀ the channel
+columns); read at the same phase θ as node k (P_k, :func:`same_phase`), a margin m moves by
+∇m · dF_k P_k Φ_k B₀ d with dF_k = ∂F/∂x + ∂F/∂q̈ ∂q̈/∂x. So, to first order, the smallest
+‖d‖ that closes m at node k is
+
+    d_k = m(x_k) / ‖∇m · dF_k P_k Φ_k B₀‖,
+
+and min_k d_k is the size of the worst post-impact velocity error the step survives (the
+same with B₀ replaced by the section's error directions: any post-impact state error). On
+the 3D soft-landing gait's exp design: velocity errors of 0.30 (left stance) – 0.35 rad/s
+close the friction cone, but a post-impact *state* error of 0.0145 (0.0176) does, at the very
+start of the step; the BFGS-H2 design gives the same, and a state-output H2 design, whose
+stride map is 6× quieter (H2 67 → 6.5), 0.0111: the rigid falls at the friction cone right
+after an impact come from there. First order only: along the worst direction half the
+closing error already closes the cone in the nonlinear steps of the planar and 3D gaits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import casadi as cs
+import numpy as np
+
+from bipedctl.poincare.stride import PoincarePlant
+
+
+@dataclass
+class StepMargins:
+    """Per stance phase: the orbit's smallest margins and the smallest post-impact errors that
+    close them, to first order: d in the velocity channels of d[k] [rad/s], or any error
+    of the post-impact state on the section (positions and velocities mixed, as the chart's
+    norm), with the time into the phase where it happens."""
+
+    stance: str
+    friction_margin: float  # min over the phase of µ F_n − ‖F_t‖ on the orbit [N]
+    normal_force: float  # min over the phase of F_n on the orbit [N]
+    friction_closing: float
+    friction_closing_time: float
+    normal_closing: float
+    normal_closing_time: float
+    friction_closing_state: float
+    friction_closing_state_time: float
+    normal_closing_state: float
+    normal_closing_state_time: float
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def _force_jacobians(plant: PoincarePlant, stance: str) -> cs.Function:
+    """x, q̈ ↦ F, ∂F/∂x, ∂F/∂q̈ of the stance foot's ground reaction."""
+    n = plant.model.n
+    x, a = cs.MX.sym("x", 2 * n), cs.MX.sym("a", n)
+    F = plant.model.pinned(stance).grf(x[:n], x[n:], a)
+    return cs.Function("grf_jacobians", [x, a], [F, cs.jacobian(F, x), cs.jacobian(F, a)])
+
+
+def same_phase(f: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """P = I − f cᵀ/(c·f): a state offset read at the same phase θ = c·x rather than at the
+    same time (the law is θ-based; at a fixed time, a walk that is merely 1% faster is
+    already past the orbit's end of step, and the fixed-time margins mostly measure that:
+    on the 3D soft-landing design they were 5× smaller)."""
+    return np.eye(f.size) - np.outer(f, c) / (c @ f)
+
+
+def margin_gradients(F: np.ndarray, friction: float) -> tuple[float, np.ndarray, float, np.ndarray]:
+    """(m_µ, ∇m_µ, F_n, ∇F_n) at the force F = (F_t..., F_n)."""
+    ft, fn = F[:-1], F[-1]
+    t = np.linalg.norm(ft)
+    g_mu = np.concatenate([-ft / t if t > 0 else np.zeros_like(ft), [friction]])
+    g_n = np.zeros_like(F)
+    g_n[-1] = 1.0
+    return friction * fn - t, g_mu, fn, g_n
+
+
+def within_step_margins(plant: PoincarePlant, xi: np.ndarray, friction: float, every: int = 2) -> list[StepMargins]:
+    """The margins of both stance phases at ξ, on every ``every``-th node (the sensitivity
+    varies slowly along the step)."""
+    n, out = plant.model.n, []
+    for stance, ph in plant.phases.items():
+        grf = _force_jacobians(plant, stance)
+        c = np.concatenate([np.asarray(ph.phase.law.c, dtype=float), np.zeros(n)])  # θ = c·x
+        start = same_phase(ph.ff(ph.phase.nodes[:, 0]), c)  # errors of the post-impact state
+        inputs = {"": np.eye(2 * n)[:, plant.channels], "_state": start}
+        rows = []
+        for k, Phi, J in ph.transitions(xi, every):
+            x = ph.phase.nodes[:, k]
+            f = ph.ff(x)
+            F, Fx, Fa = (np.array(v) for v in grf(x, f[n:]))
+            dF = (Fx + Fa @ J[n:]) @ same_phase(f, c) @ Phi
+            m_mu, g_mu, fn, g_n = margin_gradients(F.ravel(), friction)
+            row = {"t": k * ph.phase.h, "friction_margin": m_mu, "normal_force": fn}
+            for tag, B in inputs.items():
+                row["friction_closing" + tag] = m_mu / max(np.linalg.norm(g_mu @ dF @ B), 1e-300)
+                row["normal_closing" + tag] = fn / max(np.linalg.norm(g_n @ dF @ B), 1e-300)
+            rows.append(row)
+        fields = {"friction_margin": min(r["friction_margin"] for r in rows),
+                  "normal_force": min(r["normal_force"] for r in rows)}
+        for key in ("friction_closing", "normal_closing", "friction_closing_state", "normal_closing_state"):
+            worst = min(rows, key=lambda r, key=key: r[key])
+            fields[key], fields[key + "_time"] = float(worst[key]), float(worst["t"])
+        out.append(StepMargins(stance, **{k: float(v) for k, v in fields.items()}))
+    return out
