@@ -64,3 +64,58 @@ def test_the_closing_errors_are_the_margins_over_their_sensitivities(planar_plan
         assert 0 < m.friction_closing_state < m.friction_closing < np.inf
         assert 0 < m.normal_closing_state < m.normal_closing < np.inf
         assert m.friction_margin > 0 and m.normal_force > 0
+
+
+def test_margin_output_rows_match_the_nonlinear_stride(planar_plant, study, rng):
+    """The rows of the "contact_margins" H2 output against central differences of the
+    nonlinear stride: section state → impact → left stance to node j (first rows), and on
+    through the left stance, the L→R impact and the right stance to node j (last rows); read
+    at the node's phase θ, as the rows are (first order in the offset along the section)."""
+    from bipedctl.poincare.margins import margin_output
+
+    xi, n, every = study.layout.xi0, planar_plant.model.n, 8
+    C = margin_output(planar_plant, xi, FRICTION, every)
+    nodes = {s: list(range(0, planar_plant.phases[s].phase.steps, every)) for s in ("L", "R")}
+    assert C.shape == (2 * (len(nodes["L"]) + len(nodes["R"])), 2 * n)
+
+    def relative(x, stance, j):
+        if stance == "L":
+            start = planar_plant.impact("R", x)[0]
+        else:
+            xl, _ = planar_plant.phases["L"].flow(planar_plant.impact("R", x)[0], xi)
+            start = planar_plant.impact("L", xl)[0]
+        return _at_phase(planar_plant, stance, xi, start, j)
+
+    U = planar_plant.chart
+    for stance, offset in (("L", 0), ("R", 2 * len(nodes["L"]))):
+        i = int(rng.integers(1, len(nodes[stance]) - 1))
+        j = nodes[stance][i]
+        dx = U @ rng.normal(size=U.shape[1])
+        eps = 1e-6
+        m0 = relative(planar_plant.x_star, stance, j)
+        fd = (relative(planar_plant.x_star + eps * dx, stance, j)
+              - relative(planar_plant.x_star - eps * dx, stance, j)) / (2 * eps) / m0
+        np.testing.assert_allclose(C[offset + 2 * i: offset + 2 * i + 2] @ dx, fd, rtol=1e-2,
+                                   atol=1e-6 * np.abs(fd).max())
+
+
+def _at_phase(plant, stance, xi, start, j):
+    """(friction margin, normal force) where the nonlinear steps from ``start`` cross node j's
+    phase θ_j (linear interpolation between the steps around it, exact to first order)."""
+    ph, n = plant.phases[stance], plant.model.n
+    c = np.asarray(ph.phase.law.c, dtype=float)
+    th_j = c @ ph.phase.nodes[:n, j]
+    U = ph.feedback(xi)
+    xs, x = [np.array(start, dtype=float)], np.array(start, dtype=float)
+    for k in range(j + 2):
+        x = ph._step(x, ph.phase.h, ph.z[k], U[k])
+        xs.append(x)
+    th = np.array([c @ v[:n] for v in xs])
+    k = int(np.clip(np.searchsorted(th, th_j) - 1, 0, len(xs) - 2))
+    a = (th_j - th[k]) / (th[k + 1] - th[k])
+    vals = []
+    for kk in (k, k + 1):  # the margins on the steps' own law at node kk
+        acc = _np(ph._fcl(xs[kk], ph.z[kk][0], U[kk][0])).ravel()[n:]
+        m_mu, _, fn, _ = margin_gradients(np.array(_force_jacobians(plant, stance)(xs[kk], acc)[0]).ravel(), FRICTION)
+        vals.append(np.array([m_mu, fn]))
+    return (1 - a) * vals[0] + a * vals[1]

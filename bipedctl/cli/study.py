@@ -77,7 +77,15 @@ class Study:
     def plant(self, orbit: Orbit) -> PoincarePlant:
         """The return map's linearizations with the study's H2 output (one per orbit)."""
         if getattr(self, "_plant", (None, None))[0] is not orbit:
-            self._plant = (orbit, PoincarePlant(self.model, orbit, self.layout, output=self.spec.output))
+            margins = self.spec.output == "contact_margins"
+            plant = PoincarePlant(self.model, orbit, self.layout, output="state" if margins else self.spec.output)
+            if margins:  # the rows at the study's starting ξ (see margin_output)
+                from bipedctl.gait import load_gait
+                from bipedctl.poincare.margins import margin_output
+
+                friction = load_gait(self.paths["gait"]).friction
+                plant.use_output(margin_output(plant, self.layout.xi0, friction), "contact_margins")
+            self._plant = (orbit, plant)
         return self._plant[1]
 
     def model_strides(self, orbit: Orbit) -> list:

@@ -72,8 +72,10 @@ class StudySpec(Strict):
     exp: ExpDesign = ExpDesign()
     h2: H2Design = H2Design()
     disturbance_channels: Literal["velocities"] = "velocities"
-    # H2 performance output c = C x: the COM velocity (the paper's) or the whole state
-    output: Literal["com_velocity", "state"] = "com_velocity"
+    # H2 performance output c = C x: the COM velocity (the paper's), the whole state, or the
+    # within-step contact margins' relative use (friction cone and normal force along both
+    # stance phases, bipedctl/poincare/margins.py: margin_output)
+    output: Literal["com_velocity", "state", "contact_margins"] = "com_velocity"
     orbit: str | None = Field(None, description="shipped orbit file (used when its hashes match)")
     design_models: list[DesignModel] = []  # contact models designed for besides the rigid one
 

@@ -79,26 +79,35 @@ def margin_gradients(F: np.ndarray, friction: float) -> tuple[float, np.ndarray,
     return friction * fn - t, g_mu, fn, g_n
 
 
+def _margin_rows(plant: PoincarePlant, stance: str, xi: np.ndarray, friction: float, every: int):
+    """Per node k of the phase: (t_k, m_µ, ∂m_µ/∂x⁺, F_n, ∂F_n/∂x⁺), x⁺ the phase's start
+    state, the margins read at the same phase θ."""
+    n, ph = plant.model.n, plant.phases[stance]
+    grf = _force_jacobians(plant, stance)
+    c = np.concatenate([np.asarray(ph.phase.law.c, dtype=float), np.zeros(n)])  # θ = c·x
+    for k, Phi, J in ph.transitions(xi, every):
+        x = ph.phase.nodes[:, k]
+        f = ph.ff(x)
+        F, Fx, Fa = (np.array(v) for v in grf(x, f[n:]))
+        dF = (Fx + Fa @ J[n:]) @ same_phase(f, c) @ Phi
+        m_mu, g_mu, fn, g_n = margin_gradients(F.ravel(), friction)
+        yield k * ph.phase.h, m_mu, g_mu @ dF, fn, g_n @ dF
+
+
 def within_step_margins(plant: PoincarePlant, xi: np.ndarray, friction: float, every: int = 2) -> list[StepMargins]:
     """The margins of both stance phases at ξ, on every ``every``-th node (the sensitivity
     varies slowly along the step)."""
     n, out = plant.model.n, []
     for stance, ph in plant.phases.items():
-        grf = _force_jacobians(plant, stance)
-        c = np.concatenate([np.asarray(ph.phase.law.c, dtype=float), np.zeros(n)])  # θ = c·x
-        start = same_phase(ph.ff(ph.phase.nodes[:, 0]), c)  # errors of the post-impact state
-        inputs = {"": np.eye(2 * n)[:, plant.channels], "_state": start}
+        c = np.concatenate([np.asarray(ph.phase.law.c, dtype=float), np.zeros(n)])
+        inputs = {"": np.eye(2 * n)[:, plant.channels],  # velocity errors (the channels of d)
+                  "_state": same_phase(ph.ff(ph.phase.nodes[:, 0]), c)}  # any post-impact error
         rows = []
-        for k, Phi, J in ph.transitions(xi, every):
-            x = ph.phase.nodes[:, k]
-            f = ph.ff(x)
-            F, Fx, Fa = (np.array(v) for v in grf(x, f[n:]))
-            dF = (Fx + Fa @ J[n:]) @ same_phase(f, c) @ Phi
-            m_mu, g_mu, fn, g_n = margin_gradients(F.ravel(), friction)
-            row = {"t": k * ph.phase.h, "friction_margin": m_mu, "normal_force": fn}
+        for t, m_mu, r_mu, fn, r_n in _margin_rows(plant, stance, xi, friction, every):
+            row = {"t": t, "friction_margin": m_mu, "normal_force": fn}
             for tag, B in inputs.items():
-                row["friction_closing" + tag] = m_mu / max(np.linalg.norm(g_mu @ dF @ B), 1e-300)
-                row["normal_closing" + tag] = fn / max(np.linalg.norm(g_n @ dF @ B), 1e-300)
+                row["friction_closing" + tag] = m_mu / max(np.linalg.norm(r_mu @ B), 1e-300)
+                row["normal_closing" + tag] = fn / max(np.linalg.norm(r_n @ B), 1e-300)
             rows.append(row)
         fields = {"friction_margin": min(r["friction_margin"] for r in rows),
                   "normal_force": min(r["normal_force"] for r in rows)}
@@ -107,3 +116,25 @@ def within_step_margins(plant: PoincarePlant, xi: np.ndarray, friction: float, e
             fields[key], fields[key + "_time"] = float(worst[key]), float(worst["t"])
         out.append(StepMargins(stance, **{k: float(v) for k, v in fields.items()}))
     return out
+
+
+def margin_output(plant: PoincarePlant, xi: np.ndarray, friction: float, every: int = 8) -> np.ndarray:
+    """C (rows × 2n) of the H2 output "contact_margins": every margin's relative change
+    δm/m at every ``every``-th node of both phases of the stride after the section state x
+    (left stance from Δ_RL(x), right stance from Δ_LR(φ_L(Δ_RL(x)))), to first order. With
+    it ‖T_dc‖²_H2 is the summed variance of the margins' relative use under white d[k].
+
+    The right stance also sees d[k] directly (a feedthrough D = ∂m/∂x⁺ B₀, constant up to
+    how the rows move with ξ), which is left out. The rows are taken at ξ and kept: across
+    the 3D designs the closing errors they give differ by at most 1.6×."""
+    free = plant.free
+    phase_of = np.array([plant.layout.entry(int(k)).phase for k in free])
+    _, J_RL = plant.impact("R", plant.x_star)
+    DL, _ = plant.phases["L"].jacobian(xi, free[phase_of == "L"])
+    _, J_LR = plant.impact("L", plant.phases["L"].end)
+    into = {"L": J_RL, "R": J_LR @ DL @ J_RL}
+    rows = []
+    for stance in ("L", "R"):
+        for _, m_mu, r_mu, fn, r_n in _margin_rows(plant, stance, xi, friction, every):
+            rows += [r_mu @ into[stance] / m_mu, r_n @ into[stance] / fn]
+    return np.array(rows)

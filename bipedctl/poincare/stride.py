@@ -272,6 +272,11 @@ class PoincarePlant:
         else:
             raise ValueError(f"unknown output {self.output!r}")
 
+    def use_output(self, C_full: np.ndarray, name: str) -> None:
+        """c = C x with another C (2n columns) built from this plant, e.g. the within-step
+        contact margins of bipedctl.poincare.margins."""
+        self.C_full, self.output = np.asarray(C_full, dtype=float), name
+
     def grid_check(self, xi: np.ndarray, every: int = 1) -> dict:
         """The RK4 grid against the closed loop at ξ (see :meth:`StancePhase.grid_check`):
         {"amplification": max |R(hλ)|, "fastest": max |hλ|, "ok": amplification ≤ 1}."""
