@@ -11,13 +11,12 @@ columns); read at the same phase θ as node k (P_k, :func:`same_phase`), a margi
     d_k = m(x_k) / ‖∇m · dF_k P_k Φ_k B₀‖,
 
 and min_k d_k is the size of the worst post-impact velocity error the step survives (the
-same with B₀ replaced by the section's error directions: any post-impact state error). On
-the 3D soft-landing gait's exp design: velocity errors of 0.30 (left stance) – 0.35 rad/s
-close the friction cone, but a post-impact *state* error of 0.0145 (0.0176) does, at the very
-start of the step; the BFGS-H2 design gives the same, and a state-output H2 design, whose
-stride map is 6× quieter (H2 67 → 6.5), 0.0111: the rigid falls at the friction cone right
-after an impact come from there. First order only: along the worst direction half the
-closing error already closes the cone in the nonlinear steps of the planar and 3D gaits.
+same with B₀ = I: any post-impact state error, positions too). On the 3D soft-landing
+gait's exp design velocity errors of 0.34–0.35 rad/s close the friction cone, and state
+errors of 0.037 (right stance) and 0.050 (left), both right at the start of the step. A
+state-output H2 design, whose stride map is 6× quieter (H2 67 → 6.5), has 0.021 and, in
+the left stance, velocity errors of 0.14 rad/s at 0.156 s: its rigid walk under d[k] of
+1e-2 rad/s left the cone 0.154 s into a left step. These are first-order figures.
 """
 
 from __future__ import annotations
@@ -89,7 +88,9 @@ def _margin_rows(plant: PoincarePlant, stance: str, xi: np.ndarray, friction: fl
         x = ph.phase.nodes[:, k]
         f = ph.ff(x)
         F, Fx, Fa = (np.array(v) for v in grf(x, f[n:]))
-        dF = (Fx + Fa @ J[n:]) @ same_phase(f, c) @ Phi
+        # at the start the walk's own state counts: a start ahead in θ never passes θ_0, and
+        # reading it there extrapolates across the impact (2.5× smaller figures on the 3D gait)
+        dF = (Fx + Fa @ J[n:]) @ (same_phase(f, c) if k else np.eye(2 * n)) @ Phi
         m_mu, g_mu, fn, g_n = margin_gradients(F.ravel(), friction)
         yield k * ph.phase.h, m_mu, g_mu @ dF, fn, g_n @ dF
 
@@ -98,10 +99,9 @@ def within_step_margins(plant: PoincarePlant, xi: np.ndarray, friction: float, e
     """The margins of both stance phases at ξ, on every ``every``-th node (the sensitivity
     varies slowly along the step)."""
     n, out = plant.model.n, []
-    for stance, ph in plant.phases.items():
-        c = np.concatenate([np.asarray(ph.phase.law.c, dtype=float), np.zeros(n)])
+    for stance in plant.phases:
         inputs = {"": np.eye(2 * n)[:, plant.channels],  # velocity errors (the channels of d)
-                  "_state": same_phase(ph.ff(ph.phase.nodes[:, 0]), c)}  # any post-impact error
+                  "_state": np.eye(2 * n)}  # any post-impact error
         rows = []
         for t, m_mu, r_mu, fn, r_n in _margin_rows(plant, stance, xi, friction, every):
             row = {"t": t, "friction_margin": m_mu, "normal_force": fn}
