@@ -160,8 +160,9 @@ class CompliantSimulator:
         """The state and time where the swing foot's force crosses the threshold inside the
         control period after (X0, t0): linear in the forces at its ends, integrated exactly
         with the old law. A switch on the control grid makes the stride map jump wherever the
-        switch moves to the next grid point (jumps 2.5× the map's local slope per 0.2 mrad/s
-        on the planar robot), which finite differences read as a wrong Jacobian."""
+        switch moves to the next grid point (on the planar robot, 3.5× the map's typical
+        increment along a line of 0.2 mrad/s steps), which finite differences read as a
+        wrong Jacobian. :meth:`run` keeps the sampled switch, as a controller would."""
         k = 1 if sw.stance == "R" else 0
         a = float(np.clip((sw.switch_force - f0[k]) / (f1[k] - f0[k]), 0.0, 1.0)) if f1[k] != f0[k] else 1.0
         h = a * self.control_period
