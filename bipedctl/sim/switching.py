@@ -6,9 +6,8 @@ when the swing foot's normal force exceeds a fraction of the body weight, no soo
 the limit is a fall; so are joint rates beyond ``RATE_FACTOR`` × the orbit's largest (a state
 that has left the gait and is blowing up: caught before the integrator drowns in it, which
 cost minutes of CVODES work per fall and read as "the integrator failed") and a step that
-never ends (3 T). The Poincaré samples of these
-gaits are taken at mid left stance (θ_L at the middle of its range): the touchdown is a
-fast transient, a poor place to sample.
+never ends (3 T). The Poincaré samples of these gaits are taken at mid left stance (θ_L at
+the middle of its range): the touchdown is a fast transient, a poor place to sample.
 """
 
 from __future__ import annotations
@@ -60,13 +59,16 @@ class StanceSwitching:
         ``rates`` the largest |q̇_i| of each sample): (its index, "switch" or a fall reason),
         or (the last index, None). A fall wins over a switch at the same sample."""
         swing = normal_forces[1 if self.stance == "R" else 0]
-        falls = [(int(i[0]), why) for i, why in
-                 ((np.flatnonzero(hip_heights < self.min_hip_height), HIP_TOO_LOW),
-                  (np.flatnonzero(rates > self.max_rate) if rates is not None else np.array([]), DIVERGED))
-                 if i.size]
+        falls = []  # (first index, reason); a low hip is named first at a tie
+        low = np.flatnonzero(hip_heights < self.min_hip_height)
+        if low.size:
+            falls.append((int(low[0]), HIP_TOO_LOW))
+        fast = np.flatnonzero(rates > self.max_rate) if rates is not None else low[:0]
+        if fast.size:
+            falls.append((int(fast[0]), DIVERGED))
         ready = (times - self.t_switch > 0.4 * self.step_time) & (swing > self.switch_force)
         hit = np.flatnonzero(ready)
-        first_fall = min(falls, default=None)
+        first_fall = min(falls, key=lambda f: f[0], default=None)
         if first_fall and (not hit.size or first_fall[0] <= hit[0]):
             return first_fall
         if hit.size:
