@@ -163,3 +163,29 @@ def test_missing_mujoco_package_is_bad_input(tmp_path, monkeypatch):
     res = runner.invoke(app, ["simulate", "--model", "mujoco", "--out", str(out)])
     assert res.exit_code == 2 and "pip install 'bipedctl[mujoco]'" in res.output, res.output
     assert not out.exists()
+
+
+def test_mujoco_stride_map_lands_on_its_section_and_a_whipped_robot_falls(study3d):
+    """One stride of the MuJoCo return map from x* (the shipped exp design, stiff contact) ends
+    near x* with the left sphere touching the floor; under constant full motor torque the
+    stride ends as a fall at the joint-rate limit within the first step."""
+    import casadi as cs
+
+    from bipedctl.sim.mujoco_sim import Fell, MujocoSimulator, MujocoStrideMap
+
+    st, orbit = study3d
+    ctrl = Path(__file__).parents[1] / "results" / "biped3d-exp" / "controller.yaml"
+    design = Study.open(config_path("studies", "biped3d-exp"), ctrl)
+    c = MujocoContactSpec(time_constant=0.001, foot_radius=0.001, timestep=1e-4, control_period=1e-3)
+    sm = MujocoStrideMap(MujocoSimulator(st.model, orbit, design.layout, design.layout.xi0, c))
+    y, x, n = sm.stride(orbit.x_star), orbit.x_star, st.model.n
+    assert np.abs(y[:n] - x[:n]).max() < 1e-2  # measured 4 mrad
+    assert np.linalg.norm(y[n:] - x[n:]) < 0.05 * np.linalg.norm(x[n:])  # measured 1.6%
+    sm.sim.place(y)
+    assert abs(sm.sim.data.geom_xpos[sm.sim.feet[1]][2] - sm.radius) < 1e-6  # placed on the section
+    m = st.model
+    x = cs.MX.sym("x", 2 * m.n)
+    whip = cs.Function("whip", [x], [cs.DM.ones(len(m.actuators)) * 3 * m.total_mass * m.spec.gravity])
+    fast = MujocoStrideMap(MujocoSimulator(st.model, orbit, st.layout, st.layout.xi0, c, laws={"R": whip, "L": whip}))
+    with pytest.raises(Fell, match="joint rates"):
+        fast.stride(orbit.x_star, max_time=0.5 * orbit.T)

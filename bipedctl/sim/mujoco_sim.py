@@ -23,7 +23,7 @@ from bipedctl.model.robot import RobotModel
 from bipedctl.model.units import in_robot_units
 from bipedctl.sim.law import PhaseLaw
 from bipedctl.sim.rigid import SimulationResult, hip_height_limit
-from bipedctl.sim.switching import PhaseLog, StanceSwitching, rate_limit, section_state
+from bipedctl.sim.switching import DIVERGED, HIP_TOO_LOW, PhaseLog, StanceSwitching, rate_limit, section_state
 
 
 class MujocoMissing(RuntimeError):
@@ -222,8 +222,10 @@ class MujocoStrideMap:
             t += self.dt
             qe, qde = sim.extended()
             rate = np.abs(qde[nt:]).max()
-            if not np.isfinite(rate) or qe[nt - 1] < sim.min_hip_height or rate > self.max_rate:
-                raise Fell("the robot fell within the stride")
+            if not np.isfinite(rate) or rate > self.max_rate:
+                raise Fell(DIVERGED)
+            if qe[nt - 1] < sim.min_hip_height:
+                raise Fell(HIP_TOO_LOW)
             x_new = np.concatenate([qe[nt:], qde[nt:]])
             new_height = d.geom_xpos[sim.feet[1]][2] - self.radius  # of x_k
             if switches >= 2 and new_height <= 0 < height:
