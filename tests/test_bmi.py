@@ -309,3 +309,31 @@ def test_planar_design_is_the_same_with_one_and_two_blas_threads(tmp_path, cache
         out[threads] = json.loads((folder / "report.json").read_text())["final"]
     assert out[1]["spectral_radius"] == pytest.approx(out[2]["spectral_radius"], rel=1e-9)
     assert out[1]["h2_norm"] == pytest.approx(out[2]["h2_norm"], rel=1e-9)
+
+
+def _stalling_family(seed: int = 0) -> MatrixPlant:
+    """ρ(A0) = 1.7, A_k ~ N(0, 0.1²) dense, a quadratic term (bench/bench_direct.py's families,
+    built independently of MatrixPlant.random)."""
+    rng = np.random.default_rng(1000 + seed)
+    n, p = 8, 20
+    A0 = rng.normal(size=(n, n))
+    A0 *= 1.7 / np.max(np.abs(np.linalg.eigvals(A0)))
+    return MatrixPlant(A0, 0.1 * rng.normal(size=(p, n, n)), 0.3 * rng.normal(size=(n, n)),
+                       0.03 * rng.normal(size=(p, n, n)), rng.normal(size=(3, n)), np.arange(p),
+                       qA=0.02 * rng.normal(size=(p, n, n)))
+
+
+def test_the_papers_w_converges_when_the_trust_region_may_grow():
+    """w = 0.1 on a family where the fixed weight stalls (ρ 1.07 after 30 steps, target 0.65):
+    letting w widen to 100 × 0.1 after full steps reaches the target, each step's Lemma 1
+    relation holding to the δ bias."""
+    plant = _stalling_family()
+    stuck = design_exp(plant, np.zeros(20), w=0.1, max_iter=30, target_rho=0.65)
+    assert stuck.status == "not_converged" and stuck.final.spectral_radius > 1
+    res = design_exp(plant, np.zeros(20), w=0.1, max_iter=30, target_rho=0.65, w_growth=100)
+    assert res.status == "converged" and len(res.iterations) <= 15
+    assert max(r.w for r in res.iterations) > 0.1  # it did widen
+    for r in res.iterations:
+        assert r.solver_status != "Maximum_Iterations_Exceeded"
+        if r.mu < 1:
+            assert abs(np.sqrt(1 - r.mu) - r.rho_hat) < 5e-2  # Lemma 1, up to the δ·trace W bias

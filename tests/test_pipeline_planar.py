@@ -124,6 +124,25 @@ def test_step_iterations_reach_every_step(tmp_path):
                              and r["solver_iterations"] == 2 for r in steps), (out, [r["solver_status"] for r in steps])
 
 
+def test_w_growth_widens_the_trust_region_through_the_cli(tmp_path):
+    """The study's exp.w_growth reaches the design: from w = 0.01 the recorded w doubles after
+    each full step (at w_growth 1 it stays 0.01), and the report lists the setting."""
+    study = yaml.safe_load(STUDY.read_text())
+    for key in ("robot", "gait", "controller"):
+        study[key] = str((STUDY.parent / study[key]).resolve())
+    ws = {}
+    for g in (1, 50):
+        f = tmp_path / f"g{g}.yaml"
+        f.write_text(yaml.safe_dump(study | {"exp": dict(study.get("exp", {})) | {"w": 0.01, "w_growth": g,
+                                                                                   "max_iter": 3}}))
+        res = runner.invoke(app, ["design", "exp", str(f), "--out", str(tmp_path / f"o{g}")])
+        assert res.exit_code in (0, 1), res.output
+        rep = json.loads((tmp_path / f"o{g}" / "report.json").read_text())
+        assert rep["settings"]["w_growth"] == g
+        ws[g] = [r["w"] for r in rep["iterations"]]
+    assert ws[1] == [0.01] * len(ws[1]) and ws[50][:3] == [0.01, 0.02, 0.04]
+
+
 def test_bad_study_inputs(tmp_path):
     bad = tmp_path / "study.yaml"
     bad.write_text("name: x\nrobot: r.yaml\ngait: g.yaml\ncontroller: c.yaml\nbogus: 1\n")

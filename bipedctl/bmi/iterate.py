@@ -172,10 +172,10 @@ def _collapsed(w_now: float, w: float) -> str:
 
 
 def _next_w(w: float, scale: float, w_max: float) -> float:
-    """Trust-region update: widen after a full step (up to the user's w), shrink by the
-    accepted fraction after a partial one, by at most 4×: Ipopt solves small-w steps
-    badly, and shrinking by a 1/32 fraction sent w to 1e-5 within a few iterations
-    (prosthesis-only 3D with roll feedback, stalled at ρ 2.9)."""
+    """Trust-region update: widen after a full step (up to ``w_max``: the user's w times the
+    design's ``w_growth``), shrink by the accepted fraction after a partial one, by at most
+    4×: Ipopt solves small-w steps badly, and shrinking by a 1/32 fraction sent w to 1e-5
+    within a few iterations (prosthesis-only 3D with roll feedback, stalled at ρ 2.9)."""
     return min(2 * w, w_max) if scale == 1.0 else w * max(scale, 0.25)
 
 
@@ -183,13 +183,16 @@ def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "re
                max_iter: int = 10, target_rho: float = 1.0, solver: ExpStepSolver | None = None,
                on_iteration: Callback | None = None, history: list[IterationRecord] | None = None,
                scale: np.ndarray | None = None, certify: Certifier | None = None,
-               step_iterations: int = 300) -> DesignResult:
+               step_iterations: int = 300, w_growth: float = 1.0) -> DesignResult:
     """Exponential design (Section IV): iterate until ρ(A(ξ)) < target_rho.
 
     ``history`` resumes an interrupted run whose last iterate is ``xi0``; ``scale`` (one
     positive number per free parameter) sets the units of ‖Δξ‖ in the step (25);
     ``certify`` evaluates Theorem 2 at every iterate (see :mod:`bipedctl.bmi.certify`);
-    ``step_iterations`` is Ipopt's cap per step (for the default solver).
+    ``step_iterations`` is Ipopt's cap per step (for the default solver); ``w_growth``: the
+    trust region w may widen to w_growth × w after full steps. At 1 (the paper's fixed w)
+    w = 0.1 reached ρ < 0.65 in 30 steps on 0 of 7 random families (n = 8, p = 20), from
+    ρ 1.7; at 100, on 7 of 7 in 7–13 steps, and 5 of 5 at n = 17, p = 78.
     """
     xi = np.array(xi0, dtype=float)
     d = np.ones(len(plant.free)) if scale is None else np.asarray(scale, dtype=float)
@@ -224,7 +227,7 @@ def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "re
             break
         xi, lin = trial.xi, trial.lin
         rec = _accept(records, trial, t0, on_iteration)
-        w_now = _next_w(trial.w, trial.scale, w)
+        w_now = _next_w(trial.w, trial.scale, w_growth * w)
         if rec.spectral_radius < target_rho:
             status, reason = "converged", f"ρ(A) = {rec.spectral_radius:.4f} < {target_rho}"
     return DesignResult("exp", status, reason, initial, Evaluation.of(lin), xi, records, mode)
@@ -234,7 +237,8 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
               target_h2: float | None = None, rel_tol: float = 1e-3, max_rho: float = 1.0,
               solver: H2StepSolver | None = None, on_iteration: Callback | None = None,
               history: list[IterationRecord] | None = None, scale: np.ndarray | None = None,
-              certify: Certifier | None = None, step_iterations: int = 300) -> DesignResult:
+              certify: Certifier | None = None, step_iterations: int = 300,
+              w_growth: float = 1.0) -> DesignResult:
     """H2 design (Section V) from an exponentially stable ξ⁰: decrease ‖T_dc‖_H2 while the
     real model stays stable; stop at the target, on stagnation or after max_iter steps.
     A step is accepted only if the real H2 norm decreases and ρ(A) stays below
@@ -242,7 +246,8 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
     keeps the linear H2 small but shrinks the nonlinear basin (measured on the 3D robot:
     ρ 0.66 → 0.98 and more falls under impact disturbances than the exp design).
     ``scale`` as in :func:`design_exp`; ``certify`` evaluates Theorem 3 at every iterate;
-    ``step_iterations`` is Ipopt's cap per step (for the default solver)."""
+    ``step_iterations`` is Ipopt's cap per step (for the default solver); ``w_growth`` as in
+    :func:`design_exp`."""
     xi = np.array(xi0, dtype=float)
     d = np.ones(len(plant.free)) if scale is None else np.asarray(scale, dtype=float)
     lin = plant(xi)
@@ -287,7 +292,7 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
             break
         xi, lin = trial.xi, trial.lin
         rec = _accept(records, trial, t0, on_iteration)
-        w_now = _next_w(trial.w, trial.scale, w)
+        w_now = _next_w(trial.w, trial.scale, w_growth * w)
         if h_before - rec.h2_norm < rel_tol * h_before:
             status, reason = "converged", "H2 norm stagnated"
             break

@@ -153,11 +153,12 @@ def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, override
             res = design_exp(plant, xi0, w=cfg.w, mode="relaxed" if solver else cfg.step,
                              max_iter=cfg.max_iter, target_rho=cfg.target_rho, on_iteration=on_iteration,
                              history=list(history), scale=scale, certify=certifier, solver=solver,
-                             step_iterations=cfg.step_iterations)
+                             step_iterations=cfg.step_iterations, w_growth=cfg.w_growth)
     else:
         cfg = st.spec.h2.model_copy(update={k: v for k, v in overrides.items() if v is not None})
         opts = dict(w=cfg.w, target_h2=cfg.target_h2, max_rho=cfg.max_rho, on_iteration=on_iteration,
                     history=list(history), scale=scale, certify=certifier, step_iterations=cfg.step_iterations,
+                    w_growth=cfg.w_growth,
                     solver=ReducedH2Step(w=cfg.w, max_rho=cfg.max_rho) if cfg.step == "reduced" else None)
         if cfg.method == "bfgs":
             res, direct, rounds = _direct_h2(st, plant, pools, xi0, cfg, scale, on_iteration)

@@ -30,6 +30,9 @@ class ExpDesign(Strict):
     # 2: 0.911 after 15, not converged). At 3000 every step solves (462–1032 iterations for
     # the first) and 1 and 2 threads give the same path, ρ 0.6491 in 7 steps (33 s / 96 s).
     step_iterations: PositiveInt = 300
+    # the trust region may widen to w_growth × w after full steps (1: w is the paper's fixed
+    # weight, as shipped). On random families w = 0.1 converged at 100 and stalled at 1.
+    w_growth: float = Field(1.0, ge=1.0)
 
 
 class H2Design(Strict):
@@ -48,6 +51,7 @@ class H2Design(Strict):
     # Lyapunov H2² of the linearized model, BFGS on Δξ alone; bmi/nonsmooth.py ReducedH2Step)
     step: Literal["cholesky", "reduced"] = "cholesky"
     step_iterations: PositiveInt = 300  # Ipopt's cap per Cholesky step (see ExpDesign.step_iterations)
+    w_growth: float = Field(1.0, ge=1.0)  # see ExpDesign.w_growth
     bfgs_iterations: PositiveInt = 300
 
 
