@@ -126,7 +126,7 @@ def margin_output(plant: PoincarePlant, xi: np.ndarray, friction: float, every: 
 
     The right stance also sees d[k] directly (a feedthrough D = ∂m/∂x⁺ B₀, constant up to
     how the rows move with ξ), which is left out. The rows are taken at ξ and kept: across
-    the 3D designs the closing errors they give differ by at most 1.6×."""
+    the 3D soft-landing designs the closing errors they give differ by up to 2× (0.021–0.050)."""
     free = plant.free
     phase_of = np.array([plant.layout.entry(int(k)).phase for k in free])
     _, J_RL = plant.impact("R", plant.x_star)
