@@ -150,9 +150,9 @@ class CompliantSimulator:
                     return None
                 sw.switch(t)
                 prev = None
+                forces = np.array(self._monitor_one(X)[0])[:2, 0]  # X is off the grid
             else:
-                X, t = out[:, j].copy(), float(grid_t[j])
-            forces = np.array(self._monitor_one(X)[0])[:2, 0]
+                X, t, forces = out[:, j].copy(), float(grid_t[j]), mon[:2, j]
         return None
 
     def _switch_point(self, sw: StanceSwitching, X0: np.ndarray, f0: np.ndarray, t0: float,
@@ -163,7 +163,7 @@ class CompliantSimulator:
         switch moves to the next grid point (on the planar robot, 3.5× the map's typical
         increment along a line of 0.2 mrad/s steps), which finite differences read as a
         wrong Jacobian. :meth:`run` keeps the sampled switch, as a controller would."""
-        k = 1 if sw.stance == "R" else 0
+        k = sw.swing_row
         a = float(np.clip((sw.switch_force - f0[k]) / (f1[k] - f0[k]), 0.0, 1.0)) if f1[k] != f0[k] else 1.0
         h = a * self.control_period
         if h <= 0:

@@ -53,12 +53,17 @@ class StanceSwitching:
         return cls(orbit.T, switch_fraction * weight, min_hip_height, np.asarray(left.law.c, dtype=float),
                    float(np.mean(orbit.theta_range)), rate_limit(orbit))
 
+    @property
+    def swing_row(self) -> int:
+        """The swing foot's row in the (right, left) normal forces."""
+        return 1 if self.stance == "R" else 0
+
     def scan(self, times: np.ndarray, normal_forces: np.ndarray, hip_heights: np.ndarray,
              rates: np.ndarray | None = None) -> tuple[int, str | None]:
         """The first event among samples at ``times`` (normal forces (2, k): right, left;
         ``rates`` the largest |q̇_i| of each sample): (its index, "switch" or a fall reason),
         or (the last index, None). A fall wins over a switch at the same sample."""
-        swing = normal_forces[1 if self.stance == "R" else 0]
+        swing = normal_forces[self.swing_row]
         falls = []  # (first index, reason); a low hip is named first at a tie
         low = np.flatnonzero(hip_heights < self.min_hip_height)
         if low.size:
