@@ -16,8 +16,8 @@ def _stepped_margins(plant, stance, xi, x0, j):
     U = ph.feedback(xi)
     x = np.array(x0, dtype=float)
     for k in range(j):
-        x = ph._step(x, ph.phase.h, ph.z[k], U[k])
-    a = _np(ph._fcl(x, ph.z[j][0], U[j][0])).ravel()[n:]
+        x = ph._step(x, ph.phase.h, ph.z[k], U[k], np.zeros((4, U.shape[2])))
+    a = _np(ph._fcl(x, ph.z[j][0], U[j][0], np.zeros(U.shape[2]))).ravel()[n:]
     m_mu, _, fn, _ = margin_gradients(np.array(_force_jacobians(plant, stance)(x, a)[0]).ravel(), FRICTION)
     return np.array([m_mu, fn])
 
@@ -28,7 +28,7 @@ def test_margin_sensitivities_match_central_differences(planar_plant, study, sta
     ph, n = planar_plant.phases[stance], planar_plant.model.n
     grf = _force_jacobians(planar_plant, stance)
     x0 = ph.phase.nodes[:, 0]
-    steps = dict((k, (Phi, J)) for k, Phi, J in ph.transitions(xi, 1))
+    steps = dict((k, (Phi, J)) for k, Phi, J, _ in ph.transitions(xi, 1))
     for j in rng.choice(ph.phase.steps, size=3, replace=False):
         d = np.zeros(2 * n)
         d[n:] = rng.normal(size=n)
@@ -108,14 +108,14 @@ def _at_phase(plant, stance, xi, start, j):
     U = ph.feedback(xi)
     xs, x = [np.array(start, dtype=float)], np.array(start, dtype=float)
     for k in range(j + 2):
-        x = ph._step(x, ph.phase.h, ph.z[k], U[k])
+        x = ph._step(x, ph.phase.h, ph.z[k], U[k], np.zeros((4, U.shape[2])))
         xs.append(x)
     th = np.array([c @ v[:n] for v in xs])
     k = int(np.clip(np.searchsorted(th, th_j) - 1, 0, len(xs) - 2))
     a = (th_j - th[k]) / (th[k + 1] - th[k])
     vals = []
     for kk in (k, k + 1):  # the margins on the steps' own law at node kk
-        acc = _np(ph._fcl(xs[kk], ph.z[kk][0], U[kk][0])).ravel()[n:]
+        acc = _np(ph._fcl(xs[kk], ph.z[kk][0], U[kk][0], np.zeros(U.shape[2]))).ravel()[n:]
         m_mu, _, fn, _ = margin_gradients(np.array(_force_jacobians(plant, stance)(xs[kk], acc)[0]).ravel(), FRICTION)
         vals.append(np.array([m_mu, fn]))
     return (1 - a) * vals[0] + a * vals[1]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, field_validator
+from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, field_validator, model_validator
 
 Matrix = list[list[float]]
 Kind = Literal["H", "H_hat", "K1", "K2"]
@@ -61,3 +61,13 @@ class ControllerSpec(Strict):
     kp: PositiveFloat | None = None
     kd: PositiveFloat | None = None
     subsystems: dict[str, SubsystemController] = Field(min_length=1)
+    # output_pd only: the fraction of each phase's θ range over which the output errors and
+    # rates the phase starts with are blended out of y (a post-impact correction, as in
+    # HZD practice on MABEL and ATRIAS); None: the paper's law, which tracks them at once
+    impact_correction: float | None = Field(None, gt=0, le=0.8)
+
+    @model_validator(mode="after")
+    def _correction_needs_outputs(self) -> ControllerSpec:
+        if self.impact_correction is not None and self.family != "output_pd":
+            raise ValueError("impact_correction blends output errors: it needs family output_pd")
+        return self

@@ -84,13 +84,13 @@ def _margin_rows(plant: PoincarePlant, stance: str, xi: np.ndarray, friction: fl
     n, ph = plant.model.n, plant.phases[stance]
     grf = _force_jacobians(plant, stance)
     c = np.concatenate([np.asarray(ph.phase.law.c, dtype=float), np.zeros(n)])  # θ = c·x
-    for k, Phi, J in ph.transitions(xi, every):
+    for k, Phi, J, Jc in ph.transitions(xi, every):
         x = ph.phase.nodes[:, k]
         f = ph.ff(x)
         F, Fx, Fa = (np.array(v) for v in grf(x, f[n:]))
         # at the start the walk's own state counts: a start ahead in θ never passes θ_0, and
         # reading it there extrapolates across the impact (2.5× smaller figures on the 3D gait)
-        dF = (Fx + Fa @ J[n:]) @ (same_phase(f, c) if k else np.eye(2 * n)) @ Phi
+        dF = (Fx + Fa @ J[n:]) @ (same_phase(f, c) if k else np.eye(2 * n)) @ Phi + Fa @ Jc[n:]
         m_mu, g_mu, fn, g_n = margin_gradients(F.ravel(), friction)
         yield k * ph.phase.h, m_mu, g_mu @ dF, fn, g_n @ dF
 

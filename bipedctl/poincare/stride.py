@@ -26,6 +26,7 @@ from scipy.linalg import matrix_balance, null_space
 from scipy.optimize import brentq
 
 from bipedctl.bmi.linear import Linearization
+from bipedctl.control.correction import blend, correction_span
 from bipedctl.control.layout import ControllerLayout
 from bipedctl.gait.flow import rk4
 from bipedctl.gait.orbit import Orbit, PhaseOrbit
@@ -83,8 +84,20 @@ def _stage_functions(model: RobotModel, phase: PhaseOrbit, rate: str) -> tuple[c
     z = cs.MX.sym("z", 2 * n)
     U = cs.MX.sym("U", len(model.actuators), 2 * n)
     xs = cs.MX.sym("x", 2 * n)
-    fcl = cs.Function("f_cl", [xs, z, U], [f_u(xs, law(xs[:n]) + U @ (xs - z))])
+    w = cs.MX.sym("w", len(model.actuators))  # the post-impact correction's torque Uc (x₀ − z₀)
+    fcl = cs.Function("f_cl", [xs, z, U, w], [f_u(xs, law(xs[:n]) + U @ (xs - z) + w)])
     return ff, fcl
+
+
+def _input_stages(J: np.ndarray, Gc: np.ndarray, h: float) -> tuple[np.ndarray, ...]:
+    """The stage derivatives' parts L_i driven by a constant input δx₀ entering each stage as
+    Gc_i δx₀ (the post-impact correction): K_i = K_i^hom Φ + L_i, so one step maps
+    Φ ↦ T Φ + h/6 (L1 + 2 L2 + 2 L3 + L4)."""
+    L1 = Gc[0]
+    L2 = J[1] @ (h / 2 * L1) + Gc[1]
+    L3 = J[2] @ (h / 2 * L2) + Gc[2]
+    L4 = J[3] @ (h * L3) + Gc[3]
+    return L1, L2, L3, L4
 
 
 def _tangent_stages(J: np.ndarray, h: float, I: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -119,6 +132,7 @@ class StancePhase:
         shape = (N, 4)
         self.F0, self.G, self.E, self.Ed = (np.array(data[k]).reshape(shape + data[k][0].shape)
                                             for k in ("F0", "G", "E", "Ed"))
+        self.Ec, self.Edc = self._correction_rows(layout.spec.impact_correction)
         xs = cs.MX.sym("x", 2 * n)
         height = model.pinned(self.stance).swing_foot(xs[:n], xs[n:])[0][2]
         self.guard = cs.Function("guard", [xs], [height, cs.gradient(height, xs)])
@@ -127,7 +141,36 @@ class StancePhase:
         self.h_x = _np(self.guard(self.end)[1]).ravel()
         self.projection = np.eye(2 * n) - np.outer(self.v_end, self.h_x) / (self.h_x @ self.v_end)
 
+    def _correction_rows(self, fraction: float | None) -> tuple[np.ndarray, np.ndarray]:
+        """∂e_c/∂x₀ and ∂ė_c/∂x₀ at the stages of the steps the post-impact correction acts
+        in ((W, 4, n + n_ψ, 2n), W steps; W = 0 without it). On the orbit e₀ = ė₀ = 0, so
+        (bipedctl.control.correction) δe_c = b(σ)(E₀ + (θ − θ₀)Ė₀/θ̇₀) δx₀ and
+        δė_c = θ̇ [b(σ) Ė₀/θ̇₀ + b'(σ)/span (E₀ + (θ − θ₀)Ė₀/θ̇₀)] δx₀, E₀, Ė₀ the error
+        Jacobians at the phase's start."""
+        ne, nx = self.E.shape[2], self.E.shape[3]
+        if fraction is None:
+            return np.zeros((0, 4, ne, nx)), np.zeros((0, 4, ne, nx))
+        n, c = self.model.n, np.asarray(self.phase.law.c, dtype=float)
+        span = correction_span(fraction, self.phase.law.theta_range)
+        x0 = self.phase.nodes[:, 0]
+        th0, thd0 = c @ x0[:n], c @ x0[n:]
+        dth, thd = self.z[..., :n] @ c - th0, self.z[..., n:] @ c  # (N, 4)
+        b, db = blend(dth / span)
+        done = dth[:, 0] / span >= 1  # from this step's start on, b = b' = 0
+        steps = int(np.argmax(done)) if done.any() else len(dth) - 1
+        E0, Ed0 = self.E[0, 0], self.Ed[0, 0]
+        base = E0 + dth[:steps, :, None, None] * (Ed0 / thd0)
+        Ec = b[:steps, :, None, None] * base
+        Edc = thd[:steps, :, None, None] * (b[:steps, :, None, None] * Ed0 / thd0
+                                            + db[:steps, :, None, None] / span * base)
+        return Ec, Edc
+
     # -- closed-loop feedback matrices -------------------------------------------------
+    def correction(self, xi: np.ndarray) -> np.ndarray:
+        """Uc(ξ) = K_q ∂e_c/∂x₀ + K_v ∂ė_c/∂x₀ at the correction's stages: (W, 4, m, 2n)."""
+        Kq, Kv = self.layout.gains(xi, self.stance)
+        return np.einsum("me,nsex->nsmx", Kq, self.Ec) + np.einsum("me,nsex->nsmx", Kv, self.Edc)
+
     def feedback(self, xi: np.ndarray, every: int = 1) -> np.ndarray:
         """U(ξ) at the stages of every ``every``-th node: (N / every, 4, m, 2n)."""
         Kq, Kv = self.layout.gains(xi, self.stance)
@@ -167,6 +210,7 @@ class StancePhase:
         cols = np.array([e.col for e in entries], dtype=int)
         wq = np.array([e.wq for e in entries])[:, None]
         wv = np.array([e.wv for e in entries])[:, None]
+        Gc = np.einsum("nsxm,nsmy->nsxy", self.G[: len(self.Ec)], self.correction(xi))
         I = np.eye(nx)
         Phi = np.eye(nx)
         Psi = np.zeros((len(params), nx, nx))
@@ -182,22 +226,39 @@ class StancePhase:
             dK4 = dJ[3] @ (I + h * K3) + J4 @ (h * dK3)
             Tk = I + h / 6 * (K1 + 2 * K2 + 2 * K3 + K4)
             dT = h / 6 * (dK1 + 2 * dK2 + 2 * dK3 + dK4)
-            Psi = Tk @ Psi + dT @ Phi
-            Phi = Tk @ Phi
+            Psi_next = Tk @ Psi + dT @ Phi
+            Phi_next = Tk @ Phi
+            if k < len(Gc):  # the correction's input δx₀ = δx(0) (rank-one in ξ like dJ)
+                L1, L2, L3, L4 = _input_stages(J[k], Gc[k], h)
+                wc = wq * self.Ec[k][:, cols] + wv * self.Edc[k][:, cols]
+                dG = g[:, :, :, None] * wc[:, :, None, :]
+                dL1 = dG[0]
+                dL2 = dJ[1] @ (h / 2 * L1) + J2 @ (h / 2 * dL1) + dG[1]
+                dL3 = dJ[2] @ (h / 2 * L2) + J3 @ (h / 2 * dL2) + dG[2]
+                dL4 = dJ[3] @ (h * L3) + J4 @ (h * dL3) + dG[3]
+                Phi_next = Phi_next + h / 6 * (L1 + 2 * L2 + 2 * L3 + L4)
+                Psi_next = Psi_next + h / 6 * (dL1 + 2 * dL2 + 2 * dL3 + dL4)
+            Phi, Psi = Phi_next, Psi_next
         return self.projection @ Phi, self.projection @ Psi
 
     def transitions(self, xi: np.ndarray, every: int = 1) -> list[tuple[int, np.ndarray, np.ndarray]]:
-        """(k, Φ_k, J_k) at the nodes k = 0, every, 2·every, … of the phase: Φ_k = ∂x_k/∂x_0
-        of the production map's RK4 steps and J_k = ∂ẋ/∂x of the closed loop at node k."""
+        """(k, Φ_k, J_k, Jc_k) at the nodes k = 0, every, 2·every, … of the phase: Φ_k =
+        ∂x_k/∂x_0 of the production map's RK4 steps, J_k = ∂ẋ/∂x of the closed loop at node k
+        and Jc_k = ∂ẋ/∂x₀ there (the post-impact correction's direct effect; 0 without it)."""
         nx, h = 2 * self.model.n, self.phase.h
         J = self.F0 + np.einsum("nsxm,nsmy->nsxy", self.G, self.feedback(xi))
-        I = np.eye(nx)
+        Gc = np.einsum("nsxm,nsmy->nsxy", self.G[: len(self.Ec)], self.correction(xi))
+        I, none = np.eye(nx), np.zeros((nx, nx))
         Phi, out = np.eye(nx), []
         for k in range(self.phase.steps):
             if k % every == 0:
-                out.append((k, Phi, J[k][0]))
+                out.append((k, Phi, J[k][0], Gc[k][0] if k < len(Gc) else none))
             K1, K2, K3, K4 = _tangent_stages(J[k], h, I)
-            Phi = (I + h / 6 * (K1 + 2 * K2 + 2 * K3 + K4)) @ Phi
+            step = (I + h / 6 * (K1 + 2 * K2 + 2 * K3 + K4)) @ Phi
+            if k < len(Gc):
+                L1, L2, L3, L4 = _input_stages(J[k], Gc[k], h)
+                step = step + h / 6 * (L1 + 2 * L2 + 2 * L3 + L4)
+            Phi = step
         return out
 
     # -- nonlinear production map --------------------------------------------------------
@@ -206,15 +267,17 @@ class StancePhase:
         h, N = self.phase.h, self.phase.steps
         U = self.feedback(xi)
         x = np.array(x0, dtype=float)
+        w = np.einsum("nsmx,x->nsm", self.correction(xi), x - self.phase.nodes[:, 0])
+        none = np.zeros((4, U.shape[2]))
         for k in range(N - 1):
-            x = self._step(x, h, self.z[k], U[k])
+            x = self._step(x, h, self.z[k], U[k], w[k] if k < len(w) else none)
         if not np.all(np.isfinite(x)):
             raise FlowDiverged(f"the {self.stance}-stance flow diverged (non-finite state before the guard)")
         xr = self.phase.nodes[:, N - 1]
 
         def last(tau):  # the reference's stage points of a step of length tau
             zr = np.array(rk4(lambda xs, _: self.ff(xs), xr, tau)[1])
-            return self._step(x, tau, zr, U[N - 1])
+            return self._step(x, tau, zr, U[N - 1], none)
 
         height = lambda tau: float(self.guard(last(tau))[0])  # noqa: E731
         lo, hi = 0.2 * h, 1.5 * h
@@ -227,8 +290,8 @@ class StancePhase:
         tau = brentq(height, lo, hi, xtol=1e-15, rtol=1e-15)
         return last(tau), (N - 1) * h + tau
 
-    def _step(self, x, h, z, U):
-        return rk4(lambda xs, j: _np(self._fcl(xs, z[j], U[j])).ravel(), x, h)[0]
+    def _step(self, x, h, z, U, w):
+        return rk4(lambda xs, j: _np(self._fcl(xs, z[j], U[j], w[j])).ravel(), x, h)[0]
 
 
 @dataclass

@@ -19,7 +19,7 @@ from bipedctl.control.layout import ControllerLayout
 from bipedctl.gait.orbit import Orbit
 from bipedctl.model.robot import RobotModel
 from bipedctl.model.units import in_robot_units
-from bipedctl.sim.law import PhaseLaw
+from bipedctl.sim.law import PhaseLaw, with_start
 from bipedctl.sim.rigid import SimulationResult, hip_height_limit
 from bipedctl.sim.switching import PhaseLog, StanceSwitching, section_state
 
@@ -56,12 +56,15 @@ class CompliantSimulator:
         self.T = orbit.T
         self.min_hip_height = hip_height_limit(model, orbit) if min_hip_height is None else min_hip_height
         self.x_star = orbit.x_star
-        laws = laws or {s: PhaseLaw(model, orbit, layout, s, xi, torque_limit).fn for s in ("R", "L")}
+        laws = {s: with_start(f) for s, f in laws.items()} if laws else {
+            s: PhaseLaw(model, orbit, layout, s, xi, torque_limit).fn for s in ("R", "L")}
+        self.starts = {s: orbit.phase(s).nodes[:, 0].copy() for s in ("R", "L")}  # x₀ before a first switch
         X = cs.MX.sym("X", 2 * ne + 4)
         qe, qde, z = X[:ne], X[ne:2 * ne], X[2 * ne:]
         stance = cs.MX.sym("left_stance")  # 0: right-stance law, 1: left-stance law
+        start = cs.MX.sym("start", 2 * n)  # the pinned state the current phase started in
         x = cs.vertcat(qe[nt:], qde[nt:])
-        u = cs.if_else(stance < 0.5, laws["R"](x), laws["L"](x))
+        u = cs.if_else(stance < 0.5, laws["R"](x, start), laws["L"](x, start))
         feet = m.floating.feet(qe)
         jac = m.floating.foot_jacobians(qe)
         Se = np.zeros((ne, len(m.actuators)))
@@ -81,10 +84,11 @@ class CompliantSimulator:
         # a chunk takes 20–250 steps while walking; a state blowing up is caught by the
         # switching's rate limit, so the cap only bounds the work on the way there
         opts = {"abstol": c.atol, "reltol": c.rtol, "max_num_steps": 20000}
-        self.F = cs.integrator("compliant", "cvodes", {"x": X, "p": stance, "ode": ode}, 0.0, grid, opts)
+        self.F = cs.integrator("compliant", "cvodes", {"x": X, "p": cs.vertcat(stance, start), "ode": ode},
+                               0.0, grid, opts)
         h = cs.MX.sym("h")  # one step of any length h ≤ a control period (time scaled to [0, 1])
-        self.F_short = cs.integrator("compliant_short", "cvodes", {"x": X, "p": cs.vertcat(stance, h), "ode": h * ode},
-                                     0.0, 1.0, opts)
+        self.F_short = cs.integrator("compliant_short", "cvodes",
+                                     {"x": X, "p": cs.vertcat(stance, h, start), "ode": h * ode}, 0.0, 1.0, opts)
         vcom = cs.jacobian(m.floating.com(qe), X) @ cs.vertcat(qde, cs.MX.zeros(ne + 4))
         # per grid point: F_n right, F_n left, base height, penetration, largest |q̇_i|; COM velocity
         pen = cs.fmax(0, -cs.fmin(feet[0][2], feet[1][2]))
@@ -105,12 +109,16 @@ class CompliantSimulator:
         qe[nt - 1] -= (self.weight / c.stiffness) ** (1 / c.exponent)
         return np.concatenate([qe, qde, np.zeros(4)])
 
+    def _params(self, stance: str, start: np.ndarray, *extra: float) -> np.ndarray:
+        """The integrators' parameters: which law, (the short step's h,) the phase's start."""
+        return np.concatenate([[float(stance == "L"), *extra], start])
+
     def integrate(self, X: np.ndarray, duration: float, stance: str = "R") -> tuple[np.ndarray, np.ndarray]:
         """States and monitor rows (F_n right, F_n left, base height, penetration, rate) on the
         control-period grid over ``duration`` (whole chunks), one stance law throughout."""
         states, mons = [], []
         for _ in range(max(1, round(duration / self.chunk))):
-            out = np.array(self.F(x0=X, p=float(stance == "L"))["xf"])
+            out = np.array(self.F(x0=X, p=self._params(stance, self.starts[stance]))["xf"])
             states.append(out)
             mons.append(np.array(self.monitor(out)[0]))
             X = out[:, -1]
@@ -125,9 +133,10 @@ class CompliantSimulator:
         X = self.initial_state(np.asarray(x0, dtype=float))
         sw = StanceSwitching.for_orbit(self.orbit, self.weight, self.contact.switch_force, self.min_hip_height)
         t, prev, forces = 0.0, None, np.array(self._monitor_one(X)[0])[:2, 0]
+        start = self.starts["R"]
         while t < 4 * self.T:
             try:
-                out = np.array(self.F(x0=X, p=float(sw.stance == "L"))["xf"])
+                out = np.array(self.F(x0=X, p=self._params(sw.stance, start))["xf"])
             except RuntimeError:
                 return None
             mon = np.array(self.monitor(out)[0])
@@ -145,10 +154,11 @@ class CompliantSimulator:
             if event == "switch":
                 before = (out[:, j - 1], mon[:2, j - 1], grid_t[j - 1]) if j else (X, forces, t)
                 try:
-                    X, t = self._switch_point(sw, *before, mon[:2, j])
+                    X, t = self._switch_point(sw, *before, mon[:2, j], start)
                 except RuntimeError:
                     return None
                 sw.switch(t)
+                start = self.pinned(X)
                 prev = None
                 forces = np.array(self._monitor_one(X)[0])[:2, 0]  # X is off the grid
             else:
@@ -156,7 +166,7 @@ class CompliantSimulator:
         return None
 
     def _switch_point(self, sw: StanceSwitching, X0: np.ndarray, f0: np.ndarray, t0: float,
-                      f1: np.ndarray) -> tuple[np.ndarray, float]:
+                      f1: np.ndarray, start: np.ndarray) -> tuple[np.ndarray, float]:
         """The state and time where the swing foot's force crosses the threshold inside the
         control period after (X0, t0): linear in the forces at its ends, integrated exactly
         with the old law. A switch on the control grid makes the stride map jump wherever the
@@ -168,7 +178,7 @@ class CompliantSimulator:
         h = a * self.control_period
         if h <= 0:
             return X0.copy(), t0
-        X = np.array(self.F_short(x0=X0, p=[float(sw.stance == "L"), h])["xf"]).ravel()
+        X = np.array(self.F_short(x0=X0, p=self._params(sw.stance, start, h))["xf"]).ravel()
         return X, t0 + h
 
     def pinned(self, X: np.ndarray) -> np.ndarray:
@@ -185,9 +195,10 @@ class CompliantSimulator:
         t, samples, vcoms, max_pen, reason = 0.0, [], [], 0.0, "completed"
         log = PhaseLog(keep_trajectories)
         log.start(0.0, self.pinned(X), X[:nt])
+        start = self.starts["R"]
         while sw.done < steps:
             try:
-                out = np.array(self.F(x0=X, p=float(sw.stance == "L"))["xf"])
+                out = np.array(self.F(x0=X, p=self._params(sw.stance, start))["xf"])
             except RuntimeError as err:  # CVODES gives up on a state that has blown up
                 reason = f"fell: the integrator failed ({str(err).splitlines()[-1][-60:]})"
                 break
@@ -209,6 +220,7 @@ class CompliantSimulator:
                 log.start(t, self.pinned(X), X[:nt])
                 if sw.switch(t) == "R" and disturbances is not None:
                     X[ne + nt: 2 * ne] += disturbances[(sw.done - 1) // 2]
+                start = self.pinned(X)
                 if progress:
                     progress(sw.done)
         done = sw.done

@@ -7,6 +7,7 @@ import casadi as cs
 import numpy as np
 from scipy.interpolate import BPoly
 
+from bipedctl.control.correction import blend, correction_span
 from bipedctl.control.layout import ControllerLayout
 from bipedctl.gait.flow import bezier
 from bipedctl.gait.orbit import Orbit
@@ -74,8 +75,6 @@ class PhaseLaw:
         ph = orbit.phase(stance)
         n, ng = model.n, len(model.global_variable_names)
         q, v = cs.MX.sym("q", n), cs.MX.sym("v", n)
-        psi_q = model.global_variables(q)
-        psi_v_q = cs.jtimes(psi_q, q, v) if ng else psi_q
         ext, data = _reference_data(model, ph, layout.family == "state_feedback")
         spline = cs.interpolant(f"desired_{stance}", "bspline", [ext], data.ravel(order="C"))
         th, th_d = cs.MX.sym("theta"), cs.MX.sym("theta_dot")
@@ -90,15 +89,43 @@ class PhaseLaw:
         Kq, Kv = (cs.sparsify(cs.DM(K)) for K in layout.gains(xi, stance))  # keeps the block structure
         u_ff = bezier(cs.DM(ph.law.alpha), (th - ph.law.theta_range[0])
                       / (ph.law.theta_range[1] - ph.law.theta_range[0]))
-        u = u_ff - Kq @ e - Kv @ ed
+        # the post-impact correction's offsets of e and ė (bipedctl.control.correction)
+        e_c, ed_c = cs.MX.sym("e_c", n + ng), cs.MX.sym("ed_c", n + ng)
+        u = u_ff - Kq @ (e - e_c) - Kv @ (ed - ed_c)
         if torque_limit is not None:
             lim = cs.DM(np.broadcast_to(np.asarray(torque_limit, dtype=float), (len(model.actuators),)))
             u = cs.fmin(cs.fmax(u, -lim), lim)
-        self.signals = cs.Function(f"law_signals_{stance}", [q, v, th, th_d, psi, psi_v], [u],
-                                   ["q", "v", "theta", "theta_dot", "psi", "psi_dot"], ["u"])
+        names = ["q", "v", "theta", "theta_dot", "psi", "psi_dot"]
+        errors = cs.Function("errors", [q, v, th, th_d, psi, psi_v], [e, ed])
+        law_c = cs.Function("law_corrected", [q, v, th, th_d, psi, psi_v, e_c, ed_c], [u])
+        zero = cs.DM.zeros(n + ng)
+        self.signals = cs.Function(f"law_signals_{stance}", [q, v, th, th_d, psi, psi_v],
+                                   [law_c(q, v, th, th_d, psi, psi_v, zero, zero)], names, ["u"])
         c = cs.DM(ph.law.c)
-        u_x = self.signals(q, v, cs.dot(c, q), cs.dot(c, v), psi_q, psi_v_q)
-        self.fn = cs.Function(f"law_{stance}", [cs.vertcat(q, v)], [u_x])
+        x, x0 = cs.vertcat(q, v), cs.MX.sym("x0", 2 * n)
+
+        psi_q = model.global_variables(q)
+        glob = cs.Function("globals", [q, v], [psi_q, cs.jtimes(psi_q, q, v) if ng else psi_q])
+
+        def measured(xs):  # (q, q̇, θ, θ̇, ψ, ψ̇) of a state
+            qs, vs = xs[:n], xs[n:]
+            return (qs, vs, cs.dot(c, qs), cs.dot(c, vs), *glob(qs, vs))
+        sig = measured(x)
+        frac = layout.spec.impact_correction
+        if frac is None:
+            ec, edc = zero, zero
+        else:
+            sig0 = measured(x0)
+            e0, ed0 = errors(*sig0)
+            span = correction_span(frac, ph.law.theta_range)
+            b, db = blend((sig[2] - sig0[2]) / span, clip=lambda s, lo, hi: cs.fmin(cs.fmax(s, lo), hi))
+            slope0 = ed0 / sig0[3]
+            base = e0 + slope0 * (sig[2] - sig0[2])
+            ec, edc = base * b, (slope0 * b + base * db / span) * sig[3]
+        # u(x, x₀): x₀ the state the phase started in (any state of the orbit's phase start
+        # when the correction is off or the phase began before the walk did)
+        self.fn = cs.Function(f"law_{stance}", [x, x0], [law_c(*sig, ec, edc)], ["x", "x0"], ["u"])
+        self.start = ph.nodes[:, 0].copy()
 
 
 def posture_law(model: RobotModel, q_ref: np.ndarray, kp: float, kd: float) -> cs.Function:
@@ -107,4 +134,13 @@ def posture_law(model: RobotModel, q_ref: np.ndarray, kp: float, kd: float) -> c
     n = model.n
     x = cs.MX.sym("x", 2 * n)
     Bt = cs.DM(model.input_matrix.T)
-    return cs.Function("posture", [x], [-kp * (Bt @ (x[:n] - cs.DM(q_ref))) - kd * (Bt @ x[n:])])
+    return with_start(cs.Function("posture", [x], [-kp * (Bt @ (x[:n] - cs.DM(q_ref))) - kd * (Bt @ x[n:])]))
+
+
+def with_start(f: cs.Function) -> cs.Function:
+    """A law u(x) as the simulators call every law, u(x, x₀) (x₀ the phase's start state,
+    which only the post-impact correction reads); a law u(x, x₀) unchanged."""
+    if f.n_in() == 2:
+        return f
+    x = cs.MX.sym("x", f.size1_in(0))
+    return cs.Function(f.name(), [x, cs.MX.sym("x0", f.size1_in(0))], [f(x)], ["x", "x0"], ["u"])

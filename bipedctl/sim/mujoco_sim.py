@@ -21,7 +21,7 @@ from bipedctl.gait.orbit import Orbit
 from bipedctl.model.mjcf import FOOT_GEOM, BaseMap, to_mjcf, uses_free_joint
 from bipedctl.model.robot import RobotModel
 from bipedctl.model.units import in_robot_units
-from bipedctl.sim.law import PhaseLaw
+from bipedctl.sim.law import PhaseLaw, with_start
 from bipedctl.sim.rigid import SimulationResult, hip_height_limit
 from bipedctl.sim.switching import DIVERGED, HIP_TOO_LOW, PhaseLog, StanceSwitching, rate_limit, section_state
 
@@ -53,8 +53,10 @@ class MujocoSimulator:
         self.free = uses_free_joint(model.spec)
         self.base_map = BaseMap.of(model.spec) if self.free else None
         self._from_mujoco = Buffered(self.base_map.from_mujoco_function(self.n - 3)) if self.free else None
-        laws = laws or {s: PhaseLaw(model, orbit, layout, s, xi, c.torque_limit).fn for s in ("R", "L")}
+        laws = {s: with_start(f) for s, f in laws.items()} if laws else {
+            s: PhaseLaw(model, orbit, layout, s, xi, c.torque_limit).fn for s in ("R", "L")}
         self.laws = {s: Buffered(f) for s, f in laws.items()}
+        self.starts = {s: orbit.phase(s).nodes[:, 0].copy() for s in ("R", "L")}  # x₀ before a first switch
         self.feet = [mj.mj_name2id(self.mj, mj.mjtObj.mjOBJ_GEOM, FOOT_GEOM[s]) for s in ("right", "left")]
         self.substeps = max(1, round(c.control_period / c.timestep))
         self.control_period = self.substeps * self.mj.opt.timestep
@@ -128,8 +130,9 @@ class MujocoSimulator:
         x = np.concatenate([qe[nt:], qde[nt:]])
         log.start(0.0, x, qe[:nt])
         samples, vcoms, max_pen, reason, t = [], [], 0.0, "completed", 0.0
+        start = self.starts["R"]
         while sw.done < steps:
-            d.ctrl[:] = self.laws[sw.stance](x)[0]
+            d.ctrl[:] = self.laws[sw.stance](x, start)[0]
             mj.mj_step(self.mj, d, self.substeps)
             t += self.control_period
             qe, qde = self.extended()
@@ -156,6 +159,7 @@ class MujocoSimulator:
                     qde[nt:] += disturbances[(sw.done - 1) // 2]
                     self.set_extended(qe, qde)
                     x = np.concatenate([qe[nt:], qde[nt:]])
+                start = x
                 if progress:
                     progress(sw.done)
         log.close(sw.stance, final=True)
@@ -201,11 +205,12 @@ class MujocoStrideMap:
         qe, qde = sim.extended()
         xk = np.concatenate([qe[nt:], qde[nt:]])
         forces, height, x_prev = np.zeros(2), np.inf, xk
+        start = sim.starts["R"]
         # MuJoCo's step reports the contact forces and geometry of the state it starts from:
         # a threshold crossing seen in the step from x_k is switched inside that step (one
         # step late, consistently), and a section crossing lies between x_{k-1} and x_k
         while t < max_time:
-            u = sim.laws[stance](xk)[0]
+            u = sim.laws[stance](xk, start)[0]
             saved = (d.qpos.copy(), d.qvel.copy(), d.qacc_warmstart.copy(), d.time)
             d.ctrl[:] = u
             mj.mj_step(sim.mj, d)
@@ -215,10 +220,12 @@ class MujocoStrideMap:
                 alpha = (new_forces[k] - self.threshold) / (new_forces[k] - forces[k])
                 other = "L" if stance == "R" else "R"
                 d.qpos[:], d.qvel[:], d.qacc_warmstart[:], d.time = saved
-                d.ctrl[:] = (1 - alpha) * u + alpha * sim.laws[other](xk)[0]
+                d.ctrl[:] = (1 - alpha) * u + alpha * sim.laws[other](xk, xk)[0]
                 mj.mj_step(sim.mj, d)
                 new_forces = sim.normal_forces()
                 stance, t_switch, switches = other, t + (1 - alpha) * self.dt, switches + 1
+                qs, qds = sim.extended()  # the new phase starts at the crossing, inside this step
+                start = xk + (1 - alpha) * (np.concatenate([qs[nt:], qds[nt:]]) - xk)
             t += self.dt
             qe, qde = sim.extended()
             rate = np.abs(qde[nt:]).max()

@@ -97,11 +97,11 @@ class RigidSimulator:
         self.T = orbit.T
         self._dyn = {}
         for s in ("R", "L"):  # one call: closed-loop q̈, ground reaction force, swing foot height
-            x = cs.MX.sym("x", 2 * model.n)
+            x, x0 = cs.MX.sym("x", 2 * model.n), cs.MX.sym("x0", 2 * model.n)  # x0: the phase's start
             q, v = x[: model.n], x[model.n:]
-            qdd = model.pinned(s).forward_dynamics(q, v, self.laws[s].fn(x))
+            qdd = model.pinned(s).forward_dynamics(q, v, self.laws[s].fn(x, x0))
             swing_z = model.pinned(s).swing_foot(q, v)[0][2]
-            dyn = cs.Function(f"dyn_{s}", [x], [qdd, model.pinned(s).grf(q, v, qdd), swing_z])
+            dyn = cs.Function(f"dyn_{s}", [x, x0], [qdd, model.pinned(s).grf(q, v, qdd), swing_z])
             self._dyn[s] = Buffered(compiled(dyn) if compile else dyn)
 
     def _vcom(self, s, x):
@@ -120,7 +120,7 @@ class RigidSimulator:
                 if calls[0] > self.max_evaluations:
                     raise _Stalled
                 memo.clear()
-                memo[key] = dyn(x)
+                memo[key] = dyn(x, x0)
             return memo[key]
 
         def rhs(_t, x):

@@ -1,0 +1,113 @@
+"""The post-impact correction (bipedctl/control/correction.py) on the planar orbit: the orbit
+stays invariant, the production map's Jacobians and sensitivities are exact for the discrete
+map, the simulator's nonlinear law linearizes to the same map, and the law starts every
+phase with no feedback torque."""
+
+import casadi as cs
+import numpy as np
+import pytest
+
+from bipedctl.config.controller import ControllerSpec
+from bipedctl.config.errors import ConfigError
+from bipedctl.config.loader import config_path
+from bipedctl.control.correction import blend
+from bipedctl.control.layout import ControllerLayout, load_controller
+from bipedctl.poincare import PoincarePlant
+from bipedctl.sim.law import PhaseLaw
+from bipedctl.sim.rigid import RigidSimulator
+
+FRACTION = 0.3
+
+
+@pytest.fixture(scope="module")
+def layout(study):
+    return ControllerLayout.build(study.model, study.layout.spec.model_copy(update={"impact_correction": FRACTION}))
+
+
+@pytest.fixture(scope="module")
+def plant(study, orbit, layout):
+    return PoincarePlant(study.model, orbit, layout)
+
+
+def test_blend_is_c2_and_goes_from_one_to_zero():
+    s = np.linspace(-0.5, 1.5, 2001)
+    b, db = blend(s)
+    assert b[0] == 1 and b[-1] == 0 and np.all(np.diff(b) <= 1e-15)
+    np.testing.assert_allclose(np.gradient(b, s), db, atol=2e-3)
+    for end in (0.0, 1.0):  # b' = b'' = 0 at both ends
+        h = 1e-4
+        assert abs(blend(end + h)[1]) < 1e-6 and abs(blend(end - h)[1]) < 1e-6
+
+
+def test_orbit_invariant_and_jacobians_exact(plant, orbit, rng):
+    lay = plant.layout
+    xi = lay.xi0 + 0.3 * rng.normal(size=lay.xi0.shape)
+    xs = orbit.x_star
+    assert np.abs(plant.stride(xs, xi) - xs).max() < 1e-7
+    DP, B, dDP, dB = plant.full_jacobians(xi)
+    assert all(len(ph.Ec) > 0 for ph in plant.phases.values())
+    eps, U = 1e-6, plant.chart
+    A_fd = np.column_stack([(plant.stride(xs + eps * e, xi) - plant.stride(xs - eps * e, xi)) / (2 * eps)
+                            for e in np.eye(len(xs))])
+    assert np.abs(U.T @ (A_fd - DP) @ U).max() < 1e-5 * np.abs(U.T @ DP @ U).max()
+    # without the correction's terms the Jacobian would be a different one
+    plain = PoincarePlant(plant.model, orbit, ControllerLayout.build(plant.model, lay.spec.model_copy(
+        update={"impact_correction": None})))
+    assert np.abs(U.T @ (plain.full_jacobians(xi)[0] - DP) @ U).max() > 1e-2 * np.abs(U.T @ DP @ U).max()
+    for k in rng.choice(len(plant.free), 4, replace=False):
+        e = np.zeros_like(xi)
+        e[plant.free[k]] = 1e-3  # affine per stage in ξ
+        Dp, Bp, _, _ = plant.full_jacobians(xi + e)
+        Dm, Bm, _, _ = plant.full_jacobians(xi - e)
+        assert np.abs((Dp - Dm) / 2e-3 - dDP[k]).max() < 1e-5 * np.abs(dDP[k]).max()
+        assert np.abs((Bp - Bm) / 2e-3 - dB[k]).max() < 1e-5 * max(np.abs(dB[k]).max(), 1e-12)
+
+
+def test_simulator_law_linearizes_to_the_production_map(plant, orbit, study):
+    """The rigid simulator's nonlinear corrected law has the production map's eigenvalues."""
+    lay = plant.layout
+    sim = RigidSimulator(study.model, orbit, lay, lay.xi0, rtol=1e-11)
+    xs, eps, U = orbit.x_star, 1e-5, plant.chart
+
+    def ret(x):
+        return sim.run(x, steps=2).samples[-1]
+
+    A_sim = U.T @ np.column_stack([(ret(xs + eps * u) - ret(xs - eps * u)) / (2 * eps) for u in U.T])
+    lam_sim = np.sort(np.abs(np.linalg.eigvals(A_sim)))[::-1]
+    lam_map = np.sort(np.abs(np.linalg.eigvals(plant(lay.xi0).A)))[::-1]
+    np.testing.assert_allclose(lam_sim[:3], lam_map[:3], rtol=1e-4, atol=1e-4 * lam_map[0])
+
+
+def test_a_phase_starts_without_feedback_torque(study, orbit, layout, rng):
+    """u(x₀, x₀) is the feedforward u*(θ₀) whatever the error x₀ starts with; with the
+    orbit's own start as x₀ the law is the paper's."""
+    plain = ControllerLayout.build(study.model, layout.spec.model_copy(update={"impact_correction": None}))
+    xi = layout.xi0 + 0.3 * rng.normal(size=layout.xi0.shape)
+    for s in ("R", "L"):
+        law, ref = PhaseLaw(study.model, orbit, layout, s, xi), PhaseLaw(study.model, orbit, plain, s, xi)
+        zero = PhaseLaw(study.model, orbit, layout, s, 0 * xi)  # no feedback at all: u*(θ)
+        x0 = law.start + 0.05 * rng.normal(size=law.start.size)
+        np.testing.assert_allclose(np.array(law.fn(x0, x0)), np.array(zero.fn(x0, x0)), atol=1e-9)
+        x = orbit.phase(s).nodes[:, 7] + 0.02 * rng.normal(size=law.start.size)
+        np.testing.assert_allclose(np.array(law.fn(x, law.start)), np.array(ref.fn(x, ref.start)), atol=1e-6)
+        # the correction has run out after its fraction of the phase: the paper's law again
+        late = orbit.phase(s).nodes[:, -3] + 0.02 * rng.normal(size=law.start.size)
+        np.testing.assert_allclose(np.array(law.fn(late, x0)), np.array(ref.fn(late, x0)), atol=1e-9)
+
+
+def test_the_start_state_enters_only_where_the_state_does(study, orbit, layout):
+    """Decentralization: u_i reads x₀ only through the signals it reads in x."""
+    law = PhaseLaw(study.model, orbit, layout, "R", layout.xi0)
+    on_x = np.array(cs.DM(law.fn.sparsity_jac("x", "u"), 1)) != 0
+    on_x0 = np.array(cs.DM(law.fn.sparsity_jac("x0", "u"), 1)) != 0
+    assert on_x0.any() and not np.any(on_x0 & ~on_x)
+
+
+def test_correction_needs_the_output_family_and_a_fraction_below_one(tmp_path):
+    sf = load_controller(config_path("controllers", "biped2d-state-feedback"))
+    with pytest.raises(ValueError, match="output_pd"):
+        ControllerSpec.model_validate(sf.model_dump() | {"impact_correction": 0.3})
+    bad = tmp_path / "c.yaml"
+    bad.write_text("family: output_pd\nimpact_correction: 0.95\nsubsystems: {human: {}, prosthesis: {}}\n")
+    with pytest.raises(ConfigError, match="impact_correction"):
+        load_controller(bad)
