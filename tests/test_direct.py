@@ -176,3 +176,17 @@ def test_planar_h2_design_with_the_reduced_step(planar_plant, planar_design):
     assert res.final.spectral_radius < max(0.9, res.initial.spectral_radius)
     for rec in res.iterations:  # µ of each step is the linearized model's H2², not a loose bound
         assert np.isfinite(rec.mu) and rec.mu > 0
+
+
+def test_a_start_whose_model_is_not_finite_ends_cleanly():
+    """A measured model that fell at the start (NaN A) gives a 'not converged' result with
+    an infinite ρ, not an exception."""
+    p = MatrixPlant.random(5, 6, rho=1.2, seed=3)
+
+    def fell(xi):
+        lin = p(xi)
+        return Linearization(np.full_like(lin.A, np.nan), lin.B, lin.C, lin.dA, lin.dB)
+    fell.free = p.free
+    res, cert = design_direct(fell, np.zeros(6), "exp", target_rho=0.9, max_iter=5)
+    assert res.status == "not_converged" and res.initial.spectral_radius == np.inf
+    assert "outside the objective's domain" in res.reason

@@ -203,7 +203,9 @@ def design_direct(plant: Plant, xi0: np.ndarray, kind: str, *, max_iter: int = 2
     xi = xi_of(z)
     lin = evals(xi)
     final = Evaluation.of(lin)
-    if kind == "exp":
+    if not np.isfinite(final.spectral_radius):
+        converged, cert = False, {}
+    elif kind == "exp":
         converged = target_rho is None or final.spectral_radius < target_rho
         mu, W = exp_certificate(lin.A)
         cert = {"lemma1_mu": mu, "W_min_eigenvalue": float(np.linalg.eigvalsh(W).min()),

@@ -29,6 +29,8 @@ class Evaluation:
 
     @classmethod
     def of(cls, lin: Linearization) -> Evaluation:
+        if not np.all(np.isfinite(lin.A)):  # a measured model that fell or missed its fixed point
+            return cls(float("inf"), [], float("inf"))
         ev = dominant_eigenvalues(lin.A, k=6)
         return cls(spectral_radius(lin.A), [[float(e.real), float(e.imag)] for e in ev],
                    h2_norm(lin.A, lin.B, lin.C))

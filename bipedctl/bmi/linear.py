@@ -36,7 +36,10 @@ class Linearization:
 
 
 def spectral_radius(A: np.ndarray) -> float:
-    return float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
+    """ρ(A); inf for a non-finite A (a measured model that fell or missed its fixed point)."""
+    if not A.size:
+        return 0.0
+    return float(np.max(np.abs(np.linalg.eigvals(A)))) if np.all(np.isfinite(A)) else float("inf")
 
 
 def dominant_eigenvalues(A: np.ndarray, k: int = 4) -> np.ndarray:
