@@ -31,7 +31,8 @@ from bipedctl.cli.study import Study
 from bipedctl.config.contact import MujocoContactSpec
 from bipedctl.config.loader import config_path, load_spec
 from bipedctl.poincare.measured import MeasuredPlant
-from bipedctl.sim.mujoco_sim import MujocoSimulator, MujocoStrideMap, ParallelStrides
+from bipedctl.sim.mujoco_sim import MujocoSimulator, MujocoStrideMap
+from bipedctl.sim.strides import ParallelStrides
 
 
 def mujoco_walks(st, orbit) -> dict:

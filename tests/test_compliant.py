@@ -138,6 +138,15 @@ def test_next_touchdown_is_one_stride_of_the_compliant_return_map(study, orbit, 
     pool = CompliantStrides(study.model, orbit, study.layout, sim.contact)
     (y2,) = pool(robust_design.xi, [orbit.x_star])
     np.testing.assert_allclose(y2, y, atol=1e-9)
+    from bipedctl.sim.strides import ParallelStrides
+
+    procs = ParallelStrides(study.model, orbit, study.layout, sim.contact)
+    try:  # the process pool: the same strides, in the order given
+        y3 = procs(robust_design.xi, [orbit.x_star, y])
+    finally:
+        procs.close()
+    np.testing.assert_allclose(y3[0], y, atol=1e-9)
+    np.testing.assert_allclose(y3[1], sim.next_touchdown(y), atol=1e-9)
 
 
 def test_the_compliant_stride_map_is_continuous_for_finite_differences(study, orbit, planar_plant):

@@ -91,14 +91,11 @@ class Study:
     def model_strides(self, orbit: Orbit) -> list:
         """A stride-map evaluator (process pool) per design model; close each after use."""
         from bipedctl.config.contact import ContactSpec, MujocoContactSpec
-        from bipedctl.sim.compliant import CompliantStrides
-        from bipedctl.sim.mujoco_sim import ParallelStrides
+        from bipedctl.sim.strides import ParallelStrides
 
-        def pool(m):
-            if m.model == "compliant":
-                return CompliantStrides(self.model, orbit, self.layout, ContactSpec.model_validate(m.contact))
-            return ParallelStrides(self.model, orbit, self.layout, MujocoContactSpec.model_validate(m.contact))
-        return [pool(m) for m in self.spec.design_models]
+        spec = {"compliant": ContactSpec, "mujoco": MujocoContactSpec}
+        return [ParallelStrides(self.model, orbit, self.layout, spec[m.model].model_validate(m.contact))
+                for m in self.spec.design_models]
 
     def design_plant(self, orbit: Orbit, kind: str = "exp"):
         """The plant the BMI designs on, and what to close afterwards: the rigid return map;

@@ -237,8 +237,9 @@ class CompliantSimulator:
 
 
 class CompliantStrides:
-    """ξ, [x] ↦ [next left touchdown on compliant ground, or None], the same interface as
-    the MuJoCo pool (serial: one CVODES stride is ~0.6 s; the laws are rebuilt per ξ)."""
+    """ξ, [x] ↦ [next left touchdown on compliant ground, or None] in this process, the
+    interface of bipedctl.sim.strides.ParallelStrides (one CVODES stride is ~0.6 s; the laws
+    are rebuilt per ξ)."""
 
     def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout, contact: ContactSpec) -> None:
         self.args, self.contact, self._key, self._sim = (model, orbit, layout), contact, None, None

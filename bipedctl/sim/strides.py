@@ -1,0 +1,72 @@
+"""The stride map of a soft-contact simulator over a pool of processes: ξ, [x⁻] ↦ [the next
+touchdown state, or None where the robot fell]. The columns of a finite-difference Jacobian
+are independent strides, so they run in parallel; each process holds its own simulator and
+rebuilds it only when ξ changes."""
+
+from __future__ import annotations
+
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from bipedctl.config.contact import ContactSpec, MujocoContactSpec
+from bipedctl.control.layout import ControllerLayout
+from bipedctl.gait.orbit import Orbit
+from bipedctl.model.robot import RobotModel
+
+_WORKER: dict = {}
+
+
+def _stride_function(model, orbit, layout, contact, xi):
+    """x ↦ next touchdown or None, for the contact spec's simulator at ξ."""
+    if isinstance(contact, MujocoContactSpec):
+        from bipedctl.sim.mujoco_sim import Fell, MujocoSimulator, MujocoStrideMap
+
+        stride_map = MujocoStrideMap(MujocoSimulator(model, orbit, layout, xi, contact))
+
+        def stride(x):
+            try:
+                return stride_map.stride(x)
+            except Fell:
+                return None
+        return stride
+    from bipedctl.sim.compliant import CompliantSimulator
+
+    return CompliantSimulator(model, orbit, layout, np.asarray(xi, dtype=float), contact).next_touchdown
+
+
+def _init_worker(model, orbit, layout, contact) -> None:
+    _WORKER.update(args=(model, orbit, layout, contact), key=None, stride=None)
+
+
+def _worker_strides(args) -> list[np.ndarray | None]:
+    xi, states = args
+    key = np.asarray(xi).tobytes()
+    if _WORKER["key"] != key:  # a new controller: rebuild the simulator's laws
+        _WORKER.update(key=key, stride=_stride_function(*_WORKER["args"], xi))
+    return [_WORKER["stride"](x) for x in states]
+
+
+class ParallelStrides:
+    """ξ, [x] ↦ [P_j(x) or None (fell)] of the MuJoCo or compliant closed loop (by the type
+    of ``contact``) over ``workers`` processes."""
+
+    def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout,
+                 contact: MujocoContactSpec | ContactSpec, workers: int = 2) -> None:
+        if isinstance(contact, MujocoContactSpec):
+            from bipedctl.sim.mujoco_sim import import_mujoco
+
+            import_mujoco()  # a clear message here rather than in a worker
+        self.workers = workers
+        self.pool = ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(model, orbit, layout, contact))
+
+    def __call__(self, xi: np.ndarray, states: list[np.ndarray]) -> list[np.ndarray | None]:
+        chunks = [states[k:: self.workers] for k in range(self.workers)]
+        parts = list(self.pool.map(_worker_strides, [(xi, c) for c in chunks]))
+        out: list = [None] * len(states)
+        for k, part in enumerate(parts):
+            out[k:: self.workers] = part
+        return out
+
+    def close(self) -> None:
+        self.pool.shutdown(cancel_futures=True)
