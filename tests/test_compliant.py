@@ -168,3 +168,18 @@ def test_the_compliant_stride_map_is_continuous_for_finite_differences(study, or
     assert inc.max() < 2 * np.median(inc)
     slopes = [np.linalg.norm(chart(h) - chart(-h)) / (2 * h) for h in (1e-3, 3e-4)]
     assert slopes[0] == pytest.approx(slopes[1], rel=0.15)
+
+
+def test_cycle_shift_predicts_where_the_compliant_cycle_sits(study, orbit, planar_plant, robust_design):
+    """The one-stride mismatch r from x* and (I − A)⁻¹ r, the fixed-point shift it predicts
+    to first order, against the fixed point the measured plant finds on compliant ground."""
+    from bipedctl.poincare.measured import cycle_shift
+    from bipedctl.sim.compliant import CompliantStrides
+
+    pool = CompliantStrides(study.model, orbit, study.layout, ContactSpec())
+    planar_plant.balanced_chart()
+    c = cycle_shift(planar_plant, pool, robust_design.xi)
+    meas = c["measured"]
+    assert c["mismatch"] > 0 and meas["residual"] < 1e-3
+    assert c["predicted_shift"] == pytest.approx(meas["distance"], rel=0.3)
+    assert c["shift_cosine"] > 0.9

@@ -54,6 +54,24 @@ def map_simulator_gap(st: Study, orbit, plant, lin, rtol: float = 1e-10) -> dict
     return out | {"seconds": time.perf_counter() - t0}
 
 
+def contact_models(st: Study, orbit, plant) -> dict:
+    """For every design model of the study: the cycle it walks against the rigid orbit
+    (bipedctl.poincare.measured.cycle_shift), by its measured stride map."""
+    if not st.spec.design_models:
+        return {}
+    from bipedctl.poincare.measured import cycle_shift
+
+    plant.balanced_chart()
+    pools, out = st.model_strides(orbit), {}
+    try:
+        for m, pool in zip(st.spec.design_models, pools, strict=True):
+            out[m.name] = {"model": m.model} | cycle_shift(plant, pool, st.layout.xi0, m.fd_step)
+    finally:
+        for pool in pools:
+            pool.close()
+    return out
+
+
 @handles_bad_input
 def analyze(study: StudyArg = None,
             controller: Annotated[Path | None, typer.Option(help="Controller YAML (e.g. a design's).")] = None,
@@ -71,6 +89,7 @@ def analyze(study: StudyArg = None,
     gain, k_gain = peak_gain(plant.in_section_chart(lin.A))
     gap = map_simulator_gap(st, orbit, plant, lin)
     margins = within_step_margins(plant, st.layout.xi0, load_gait(st.paths["gait"]).friction)
+    contact = contact_models(st, orbit, plant)
     console.print(eigen_table(f"{st.spec.name}: dominant eigenvalues of A(ξ)", ev))
     console.print(f"ρ(A) = {ev.spectral_radius:.5f}, ‖T_dc‖_H2 = {ev.h2_norm:.5g}, "
                   f"fixed-point residual ‖P(x*) − x*‖∞ = {residual:.2e}, "
@@ -91,6 +110,14 @@ def analyze(study: StudyArg = None,
                       f"or a post-impact state error of {m.friction_closing_state:.3g} "
                       f"({m.friction_closing_state_time:.3f} s); the foot unloads at {m.normal_closing:.3g} rad/s "
                       f"or {m.normal_closing_state:.3g}")
+    for name, c in contact.items():
+        meas = c["measured"]
+        console.print(f"{name}: one stride from x* lands {c['mismatch']:.3g} from the rigid map's (balanced chart); "
+                      + (f"predicted cycle shift {c['predicted_shift']:.3g}, " if c["predicted_shift"] is not None
+                         else "")
+                      + f"measured {meas['distance']:.3g} (residual {meas['residual']:.2g}"
+                      + (f", cosine {c['shift_cosine']:.2f}" if c["shift_cosine"] is not None else "")
+                      + f"), ρ of its stride map there {meas['spectral_radius']:.4g}", highlight=False)
     out.mkdir(parents=True, exist_ok=True)
     eigenvalue_plot(out / "eigenvalues.png", {"A(ξ)": np.linalg.eigvals(lin.A)})
     write_json(out / "report.json", {
@@ -98,6 +125,7 @@ def analyze(study: StudyArg = None,
         "peak_gain": {"value": gain, "stride": k_gain, "chart": "orthonormal basis of S, state units"},
         "dimension": lin.A.shape[0], "free_parameters": int(lin.p), "map_simulator_gap": gap,
         "within_step_margins": [m.as_dict() for m in margins],
+        "contact_models": contact or None,
         "grid": plant.grid_check(st.layout.xi0) | {"refined": orbit.metrics.get("refined", 1),
                                                    "steps_per_phase": orbit.phase("R").steps},
         "all_eigenvalues": [[float(z.real), float(z.imag)]  # every eigenvalue of A, by decreasing |λ|
