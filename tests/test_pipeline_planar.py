@@ -159,6 +159,30 @@ def test_bad_study_inputs(tmp_path):
     assert res.exit_code == 2 and "speed" in res.output and not (tmp_path / "g").exists()
 
 
+def test_impact_state_disturbances_against_finite_differences(study, orbit, planar_plant):
+    """disturbances "impact_states": B = [D_R J_LR D_L, D_R] (every state component after the
+    R→L and the L→R impact) against the nonlinear stride with d added there, and ∂B/∂ξ_k
+    against central differences in ξ; the velocity columns of the L→R block are the paper's B."""
+    from bipedctl.poincare import PoincarePlant
+
+    rng = np.random.default_rng(3)
+    plant = PoincarePlant(study.model, orbit, study.layout, disturbances="impact_states")
+    xi = study.layout.xi0 + 0.2 * rng.normal(size=study.layout.xi0.shape)
+    DP, B, dDP, dB = plant.full_jacobians(xi)
+    xs, nx, eps = orbit.x_star, len(orbit.x_star), 1e-6
+    assert B.shape == (nx, 2 * nx)
+    B_fd = np.column_stack([(plant.stride(xs, xi, eps * e) - plant.stride(xs, xi, -eps * e)) / (2 * eps)
+                            for e in np.eye(2 * nx)])
+    assert np.abs(B_fd - B).max() / np.abs(B).max() < 1e-5
+    np.testing.assert_allclose(B[:, nx + planar_plant.channels], planar_plant.full_jacobians(xi)[1], rtol=1e-12)
+    for k in rng.choice(len(plant.free), 4, replace=False):
+        e = np.zeros_like(xi)
+        e[plant.free[k]] = 1e-5
+        Bp, Bm = plant.full_jacobians(xi + e)[1], plant.full_jacobians(xi - e)[1]
+        assert np.abs((Bp - Bm) / 2e-5 - dB[k]).max() < 1e-5 * np.abs(dB[k]).max()
+    assert plant(xi).B.shape == (plant.chart.shape[1], 2 * nx)
+
+
 def test_state_output_is_the_chart(study, orbit, planar_plant):
     """output "state": C maps the chart s to x − x* itself, and the COM-velocity C of the
     same plant is its C_full times that; A and B do not depend on the output."""

@@ -75,7 +75,10 @@ class StudySpec(Strict):
     controller: str
     exp: ExpDesign = ExpDesign()
     h2: H2Design = H2Design()
-    disturbance_channels: Literal["velocities"] = "velocities"
+    # d[k] of Problem 2: "velocities" (the paper's: the post-impact velocities of the L→R
+    # impact) or "impact_states" (every state component after both impacts: the gain from an
+    # impact model's error, positions included, to the next stride; see PoincarePlant)
+    disturbance_channels: Literal["velocities", "impact_states"] = "velocities"
     # H2 performance output c = C x: the COM velocity (the paper's), the whole state, or the
     # within-step contact margins' relative use (friction cone and normal force along both
     # stance phases, bipedctl/poincare/margins.py: margin_output)

@@ -308,6 +308,10 @@ class PoincarePlant:
     layout: ControllerLayout
     channels: np.ndarray | None = None
     output: str = "com_velocity"  # c = C x: "com_velocity" (the paper's) or "state" (C = I)
+    # d[k]: "velocities" (the paper's: the post-impact velocities of the L→R impact, the
+    # ``channels``) or "impact_states" (every state component after both impacts: d = (d_L,
+    # d_R), 4n columns, d_L entering the left stance's start, d_R the right stance's)
+    disturbances: str = "velocities"
 
     def __post_init__(self) -> None:
         m = self.model
@@ -315,6 +319,8 @@ class PoincarePlant:
         self.free = self.layout.free
         n = m.n
         self.channels = np.arange(n, 2 * n) if self.channels is None else self.channels
+        if self.disturbances not in ("velocities", "impact_states"):
+            raise ValueError(f"unknown disturbances {self.disturbances!r}")
         self.impact_jac = {}
         for s in ("R", "L"):
             x = cs.MX.sym("x", 2 * n)
@@ -371,10 +377,16 @@ class PoincarePlant:
 
     def stride(self, x: np.ndarray, xi: np.ndarray, d: np.ndarray | None = None) -> np.ndarray:
         """The nonlinear return map P(x, ξ, d) (x in full coordinates, on or near S)."""
+        nx = 2 * self.model.n
+        both = d is not None and self.disturbances == "impact_states"
         xL0, _ = self.impact("R", x)
+        if both:
+            xL0 = xL0 + d[:nx]
         xL, _ = self.phases["L"].flow(xL0, xi)
         xR0, _ = self.impact("L", xL)
-        if d is not None:
+        if both:
+            xR0 = xR0 + d[nx:]
+        elif d is not None:
             xR0 = xR0.copy()
             xR0[self.channels] += d
         return self.phases["R"].flow(xR0, xi)[0]
@@ -389,13 +401,19 @@ class PoincarePlant:
         _, J_LR = self.impact("L", self.phases["L"].end)
         inner = J_LR @ DL @ J_RL
         DP = DR @ inner
-        B = DR[:, self.channels]
         nx = DP.shape[0]
         dDP = np.zeros((len(free), nx, nx))
-        dB = np.zeros((len(free), nx, len(self.channels)))
         dDP[ph_of == "R"] = dDR @ inner
-        dB[ph_of == "R"] = dDR[:, :, self.channels]
         dDP[ph_of == "L"] = DR @ J_LR @ dDL @ J_RL
+        if self.disturbances == "impact_states":  # columns: after R→L (into L stance), after L→R
+            B = np.hstack([DR @ J_LR @ DL, DR])
+            dB = np.zeros((len(free), nx, 2 * nx))
+            dB[ph_of == "R"] = np.concatenate([dDR @ J_LR @ DL, dDR], axis=2)
+            dB[ph_of == "L", :, :nx] = DR @ J_LR @ dDL
+            return DP, B, dDP, dB
+        B = DR[:, self.channels]
+        dB = np.zeros((len(free), nx, len(self.channels)))
+        dB[ph_of == "R"] = dDR[:, :, self.channels]
         return DP, B, dDP, dB
 
     def balanced_chart(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -426,7 +444,8 @@ class PoincarePlant:
             self.rejected = (f"the RK4 grid cannot follow these gains (|hλ| up to {check['fastest']:.3g}, "
                              f"amplified {check['amplification']:.3g}× per step)")
             shape = self.chart.shape[1]
-            p, nd = len(self.free), len(self.channels)
+            p = len(self.free)
+            nd = 4 * self.model.n if self.disturbances == "impact_states" else len(self.channels)
             return Linearization(np.full((shape, shape), np.nan), np.full((shape, nd), np.nan),
                                  np.full((self.C_full.shape[0], shape), np.nan),
                                  np.full((p, shape, shape), np.nan), np.full((p, shape, nd), np.nan))
