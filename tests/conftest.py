@@ -98,3 +98,27 @@ def reports_are_strict_json(tmp_path_factory):
     yield
     bad = [p for p in tmp_path_factory.getbasetemp().rglob("*.json") if not _strict_json(p)]
     assert not bad, f"reports with NaN or Infinity: {bad[:5]}"
+
+
+@pytest.fixture
+def check_jacobians():
+    """check(plant, orbit, xi, rng): A against central differences of the nonlinear stride
+    (chart of S) and ∂A/∂ξ_k, ∂B/∂ξ_k of 4 random free entries against central differences in
+    ξ (the map is affine per stage in ξ, so steps of 1e-3 are fine); returns DP."""
+
+    def check(plant, orbit, xi, rng, params: int = 4):
+        DP, B, dDP, dB = plant.full_jacobians(xi)
+        xs, eps, U = orbit.x_star, 1e-6, plant.chart
+        A_fd = np.column_stack([(plant.stride(xs + eps * e, xi) - plant.stride(xs - eps * e, xi)) / (2 * eps)
+                                for e in np.eye(len(xs))])
+        assert np.abs(U.T @ (A_fd - DP) @ U).max() < 1e-5 * np.abs(U.T @ DP @ U).max()
+        for k in rng.choice(len(plant.free), params, replace=False):
+            e = np.zeros_like(xi)
+            e[plant.free[k]] = 1e-3
+            Dp, Bp, _, _ = plant.full_jacobians(xi + e)
+            Dm, Bm, _, _ = plant.full_jacobians(xi - e)
+            assert np.abs((Dp - Dm) / 2e-3 - dDP[k]).max() < 1e-5 * np.abs(dDP[k]).max()
+            assert np.abs((Bp - Bm) / 2e-3 - dB[k]).max() < 1e-5 * max(np.abs(dB[k]).max(), 1e-12)
+        return DP
+
+    return check

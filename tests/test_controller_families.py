@@ -35,24 +35,12 @@ def test_state_feedback_layout(sf_layout):
     assert np.count_nonzero(Kq) == np.count_nonzero(Kv) == len(m.actuators)
 
 
-def test_state_feedback_orbit_invariant_and_jacobians_exact(sf_plant, orbit, study):
+def test_state_feedback_orbit_invariant_and_jacobians_exact(sf_plant, orbit, study, check_jacobians):
     rng = np.random.default_rng(11)
     lay = sf_plant.layout
     xi = lay.xi0 + 5.0 * rng.normal(size=lay.xi0.shape)
     assert np.abs(sf_plant.stride(orbit.x_star, xi) - orbit.x_star).max() < 1e-7
-    DP, B, dDP, dB = sf_plant.full_jacobians(xi)
-    xs, eps = orbit.x_star, 1e-6
-    A_fd = np.column_stack([(sf_plant.stride(xs + eps * e, xi) - sf_plant.stride(xs - eps * e, xi)) / (2 * eps)
-                            for e in np.eye(len(xs))])
-    U = sf_plant.chart
-    assert np.abs(U.T @ (A_fd - DP) @ U).max() < 1e-5 * np.abs(U.T @ DP @ U).max()
-    for k in rng.choice(len(sf_plant.free), 5, replace=False):
-        e = np.zeros_like(xi)
-        e[sf_plant.free[k]] = 1e-3  # the map is affine per stage in ξ: large steps are fine
-        Dp, Bp, _, _ = sf_plant.full_jacobians(xi + e)
-        Dm, Bm, _, _ = sf_plant.full_jacobians(xi - e)
-        assert np.abs((Dp - Dm) / 2e-3 - dDP[k]).max() < 1e-5 * np.abs(dDP[k]).max()
-        assert np.abs((Bp - Bm) / 2e-3 - dB[k]).max() < 1e-5 * max(np.abs(dB[k]).max(), 1e-12)
+    check_jacobians(sf_plant, orbit, xi, rng, params=5)
 
 
 def test_state_feedback_linearization_matches_the_simulator(sf_plant, orbit, study):

@@ -39,28 +39,18 @@ def test_blend_is_c2_and_goes_from_one_to_zero():
         assert abs(blend(end + h)[1]) < 1e-6 and abs(blend(end - h)[1]) < 1e-6
 
 
-def test_orbit_invariant_and_jacobians_exact(plant, orbit, rng):
+def test_orbit_invariant_and_jacobians_exact(plant, orbit, rng, check_jacobians):
     lay = plant.layout
     xi = lay.xi0 + 0.3 * rng.normal(size=lay.xi0.shape)
     xs = orbit.x_star
     assert np.abs(plant.stride(xs, xi) - xs).max() < 1e-7
-    DP, B, dDP, dB = plant.full_jacobians(xi)
     assert all(len(ph.Ec) > 0 for ph in plant.phases.values())
-    eps, U = 1e-6, plant.chart
-    A_fd = np.column_stack([(plant.stride(xs + eps * e, xi) - plant.stride(xs - eps * e, xi)) / (2 * eps)
-                            for e in np.eye(len(xs))])
-    assert np.abs(U.T @ (A_fd - DP) @ U).max() < 1e-5 * np.abs(U.T @ DP @ U).max()
+    DP = check_jacobians(plant, orbit, xi, rng)
     # without the correction's terms the Jacobian would be a different one
     plain = PoincarePlant(plant.model, orbit, ControllerLayout.build(plant.model, lay.spec.model_copy(
         update={"impact_correction": None})))
+    U = plant.chart
     assert np.abs(U.T @ (plain.full_jacobians(xi)[0] - DP) @ U).max() > 1e-2 * np.abs(U.T @ DP @ U).max()
-    for k in rng.choice(len(plant.free), 4, replace=False):
-        e = np.zeros_like(xi)
-        e[plant.free[k]] = 1e-3  # affine per stage in ξ
-        Dp, Bp, _, _ = plant.full_jacobians(xi + e)
-        Dm, Bm, _, _ = plant.full_jacobians(xi - e)
-        assert np.abs((Dp - Dm) / 2e-3 - dDP[k]).max() < 1e-5 * np.abs(dDP[k]).max()
-        assert np.abs((Bp - Bm) / 2e-3 - dB[k]).max() < 1e-5 * max(np.abs(dB[k]).max(), 1e-12)
 
 
 def test_simulator_law_linearizes_to_the_production_map(plant, orbit, study):

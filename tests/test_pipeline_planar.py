@@ -41,28 +41,14 @@ def test_orbit_invariant_under_random_controllers(plant, orbit, study):
         assert np.abs(plant.stride(orbit.x_star, xi) - orbit.x_star).max() < 1e-7
 
 
-def test_jacobians_against_finite_differences(plant, orbit, study):
+def test_jacobians_against_finite_differences(plant, orbit, study, check_jacobians):
     rng = np.random.default_rng(1)
     xi = study.layout.xi0 + 0.2 * rng.normal(size=study.layout.xi0.shape)
-    DP, B, dDP, dB = plant.full_jacobians(xi)
-    xs, nx, eps = orbit.x_star, len(orbit.x_star), 1e-6
-    A_fd = np.column_stack([(plant.stride(xs + eps * e, xi) - plant.stride(xs - eps * e, xi)) / (2 * eps)
-                            for e in np.eye(nx)])
-    U = plant.chart
-    err = np.abs(U.T @ (A_fd - DP) @ U).max() / np.abs(U.T @ DP @ U).max()
-    assert err < 1e-5
-    n = study.model.n
+    check_jacobians(plant, orbit, xi, rng)
+    B, xs, eps, n = plant.full_jacobians(xi)[1], orbit.x_star, 1e-6, study.model.n
     B_fd = np.column_stack([(plant.stride(xs, xi, eps * e) - plant.stride(xs, xi, -eps * e)) / (2 * eps)
                             for e in np.eye(n)])
     assert np.abs(B_fd - B).max() / np.abs(B).max() < 1e-5
-    # sensitivities ∂A/∂ξ_k, ∂B/∂ξ_k against central differences of A, B in ξ
-    for k in rng.choice(len(plant.free), 4, replace=False):
-        e = np.zeros_like(xi)
-        e[plant.free[k]] = 1e-5
-        Dp, Bp, _, _ = plant.full_jacobians(xi + e)
-        Dm, Bm, _, _ = plant.full_jacobians(xi - e)
-        assert np.abs((Dp - Dm) / 2e-5 - dDP[k]).max() < 1e-5 * np.abs(dDP[k]).max()
-        assert np.abs((Bp - Bm) / 2e-5 - dB[k]).max() < 1e-5 * max(np.abs(dB[k]).max(), 1e-12)
 
 
 def test_design_exp_then_h2_through_the_cli(cache, tmp_path, orbit):
