@@ -77,6 +77,9 @@ def test_design_exp_then_h2_through_the_cli(cache, tmp_path, orbit):
     # RK4 error (not zero: two integrations), and the continuous loop's fixed point is near x*
     gap = an_rep["map_simulator_gap"]
     assert 1e-10 < gap["one_stride"] < 1e-5 and gap["fixed_point_offset"] < 1e-4
+    frag = an_rep["fragility"]  # ξ moved 1% along the worst first-order directions
+    assert frag["spectral_radius"] == pytest.approx(rho, rel=1e-9) and len(frag["measured"]) == 4
+    assert frag["worst"] >= rho and frag["radius_gradient_norm"] > 0
     margins = an_rep["within_step_margins"]  # both phases: positive sizes, times within the step
     assert [m["stance"] for m in margins] == ["R", "L"]
     for m in margins:

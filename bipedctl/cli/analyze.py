@@ -10,6 +10,7 @@ import numpy as np
 import typer
 from rich.table import Table
 
+from bipedctl.bmi.fragility import fragility
 from bipedctl.bmi.iterate import Evaluation
 from bipedctl.bmi.linear import peak_gain, spectral_radius
 from bipedctl.cli.common import console, handles_bad_input, write_json, write_page
@@ -90,6 +91,7 @@ def analyze(study: StudyArg = None,
     gap = map_simulator_gap(st, orbit, plant, lin)
     margins = within_step_margins(plant, st.layout.xi0, load_gait(st.paths["gait"]).friction)
     contact = contact_models(st, orbit, plant)
+    fragile = fragility(plant, st.layout.xi0, scale=st.layout.parameter_scale[plant.free])
     console.print(eigen_table(f"{st.spec.name}: dominant eigenvalues of A(ξ)", ev))
     console.print(f"ρ(A) = {ev.spectral_radius:.5f}, ‖T_dc‖_H2 = {ev.h2_norm:.5g}, "
                   f"fixed-point residual ‖P(x*) − x*‖∞ = {residual:.2e}, "
@@ -110,6 +112,11 @@ def analyze(study: StudyArg = None,
                       f"or a post-impact state error of {m.friction_closing_state:.3g} "
                       f"({m.friction_closing_state_time:.3f} s); the foot unloads at {m.normal_closing:.3g} rad/s "
                       f"or {m.normal_closing_state:.3g}")
+    if fragile.measured:
+        console.print(f"fragility: ξ moved by {100 * fragile.relative_step:g}% (ε = {fragile.step:.3g}) along the "
+                      f"first-order worst directions of {len(fragile.measured)} eigenvalues gives ρ "
+                      + ", ".join(f"{r:.3g}" for r in fragile.measured)
+                      + f" (‖∇ρ‖ = {fragile.radius_gradient_norm:.3g})", highlight=False)
     for name, c in contact.items():
         meas = c["measured"]
         console.print(f"{name}: one stride from x* lands {c['mismatch']:.3g} from the rigid map's (balanced chart); "
@@ -126,6 +133,7 @@ def analyze(study: StudyArg = None,
         "dimension": lin.A.shape[0], "free_parameters": int(lin.p), "map_simulator_gap": gap,
         "within_step_margins": [m.as_dict() for m in margins],
         "contact_models": contact or None,
+        "fragility": fragile.as_dict(),
         "grid": plant.grid_check(st.layout.xi0) | {"refined": orbit.metrics.get("refined", 1),
                                                    "steps_per_phase": orbit.phase("R").steps},
         "all_eigenvalues": [[float(z.real), float(z.imag)]  # every eigenvalue of A, by decreasing |λ|
