@@ -18,7 +18,7 @@ def _check_constraints(study, orbit):
     n, weight = model.n, model.total_mass * model.spec.gravity
     for s, t, y in zip(r.stances, r.times, r.states, strict=True):
         assert y.shape[1] > 40  # many points between the NLP's nodes
-        F = np.array([np.array(sim._dyn[s](y[:, k])[1]).ravel() for k in range(y.shape[1])])
+        F = np.array([sim.ground_force(s, y[:, k], y[:, 0]) for k in range(y.shape[1])])
         assert F[:, 2].min() >= gait.min_normal_force * weight * (1 - 1e-3)
         assert (np.hypot(F[:, 0], F[:, 1]) / F[:, 2]).max() <= gait.friction * (1 + 1e-3)
         c = orbit.phase(s).law.c

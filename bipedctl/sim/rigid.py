@@ -104,6 +104,11 @@ class RigidSimulator:
             dyn = cs.Function(f"dyn_{s}", [x, x0], [qdd, model.pinned(s).grf(q, v, qdd), swing_z])
             self._dyn[s] = Buffered(compiled(dyn) if compile else dyn)
 
+    def ground_force(self, s: str, x: np.ndarray, start: np.ndarray) -> np.ndarray:
+        """The stance foot's ground reaction force at x in stance s, the phase having started
+        at ``start`` (which only the post-impact correction reads)."""
+        return np.array(self._dyn[s](x, start)[1]).ravel()
+
     def _vcom(self, s, x):
         n = self.model.n
         return np.array(self.model.pinned(s).com(x[:n], x[n:])[1]).ravel()
