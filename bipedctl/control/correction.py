@@ -29,3 +29,12 @@ def blend(sigma, clip=np.clip):
 def correction_span(fraction: float, theta_range: tuple[float, float]) -> float:
     """f (θ_end − θ_start): the signed width in θ over which the correction is blended out."""
     return fraction * (theta_range[1] - theta_range[0])
+
+
+def offsets(e0, ed0, dtheta, theta_dot, theta_dot0, span: float, clip=np.clip):
+    """(e_c, ė_c) at θ = θ₀ + dtheta, θ̇, for a phase that started with errors e₀, rates ė₀
+    and θ̇₀: e_c = (e₀ + (ė₀/θ̇₀) dθ) b(dθ/span), ė_c = de_c/dθ · θ̇ (numpy or CasADi)."""
+    b, db = blend(dtheta / span, clip)
+    slope0 = ed0 / theta_dot0
+    base = e0 + slope0 * dtheta
+    return base * b, (slope0 * b + base * db / span) * theta_dot

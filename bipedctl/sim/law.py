@@ -7,7 +7,7 @@ import casadi as cs
 import numpy as np
 from scipy.interpolate import BPoly
 
-from bipedctl.control.correction import blend, correction_span
+from bipedctl.control.correction import correction_span, offsets
 from bipedctl.control.layout import ControllerLayout
 from bipedctl.gait.flow import bezier
 from bipedctl.gait.orbit import Orbit
@@ -116,12 +116,9 @@ class PhaseLaw:
             ec, edc = zero, zero
         else:
             sig0 = measured(x0)
-            e0, ed0 = errors(*sig0)
-            span = correction_span(frac, ph.law.theta_range)
-            b, db = blend((sig[2] - sig0[2]) / span, clip=lambda s, lo, hi: cs.fmin(cs.fmax(s, lo), hi))
-            slope0 = ed0 / sig0[3]
-            base = e0 + slope0 * (sig[2] - sig0[2])
-            ec, edc = base * b, (slope0 * b + base * db / span) * sig[3]
+            ec, edc = offsets(*errors(*sig0), sig[2] - sig0[2], sig[3], sig0[3],
+                              correction_span(frac, ph.law.theta_range),
+                              clip=lambda s, lo, hi: cs.fmin(cs.fmax(s, lo), hi))
         # u(x, x₀): x₀ the state the phase started in (any state of the orbit's phase start
         # when the correction is off or the phase began before the walk did)
         self.fn = cs.Function(f"law_{stance}", [x, x0], [law_c(*sig, ec, edc)], ["x", "x0"], ["u"])
