@@ -26,7 +26,7 @@ from scipy.linalg import matrix_balance, null_space
 from scipy.optimize import brentq
 
 from bipedctl.bmi.linear import Linearization
-from bipedctl.control.correction import blend, correction_span
+from bipedctl.control.correction import correction_span, offsets
 from bipedctl.control.layout import ControllerLayout
 from bipedctl.gait.flow import rk4
 from bipedctl.gait.orbit import Orbit, PhaseOrbit
@@ -155,15 +155,12 @@ class StancePhase:
         x0 = self.phase.nodes[:, 0]
         th0, thd0 = c @ x0[:n], c @ x0[n:]
         dth, thd = self.z[..., :n] @ c - th0, self.z[..., n:] @ c  # (N, 4)
-        b, db = blend(dth / span)
         done = dth[:, 0] / span >= 1  # from this step's start on, b = b' = 0
         steps = int(np.argmax(done)) if done.any() else len(dth) - 1
-        E0, Ed0 = self.E[0, 0], self.Ed[0, 0]
-        base = E0 + dth[:steps, :, None, None] * (Ed0 / thd0)
-        Ec = b[:steps, :, None, None] * base
-        Edc = thd[:steps, :, None, None] * (b[:steps, :, None, None] * Ed0 / thd0
-                                            + db[:steps, :, None, None] / span * base)
-        return Ec, Edc
+        # the offsets are linear in (e₀, ė₀): with their Jacobians E₀, Ė₀ in place of the errors
+        # they are the rows themselves
+        grid = (dth[:steps, :, None, None], thd[:steps, :, None, None])
+        return offsets(self.E[0, 0], self.Ed[0, 0], grid[0], grid[1], thd0, span)
 
     # -- closed-loop feedback matrices -------------------------------------------------
     def correction(self, xi: np.ndarray) -> np.ndarray:
