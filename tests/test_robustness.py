@@ -59,8 +59,12 @@ def test_matrix_on_the_planar_design(tmp_path, planar_design):
     # the same run with the default threshold (0) exits 1 exactly when some cell fell
     fell = any(row[c]["fall_rate"] > 0 for row in rep["cells"].values() for c in row)
     res = runner.invoke(app, ["robustness", str(STUDY), "--controller", str(ctrl), "--grid", str(grid),
-                              "--trials", "1", "--out", str(tmp_path / "rob1")])
+                              "--trials", "1", "--cells", "saturation, rigid-d1e-3", "--out", str(tmp_path / "rob1")])
     rep1 = json.loads((tmp_path / "rob1" / "robustness.json").read_text())
+    assert list(rep1["cells"]) == ["rigid-d1e-3", "saturation"]  # the chosen cells, in the grid's order
+    for name in rep1["cells"]:  # the same seed 0 walk as in the full matrix
+        one = {k: v for k, v in rep1["cells"][name]["planar-design"]["runs"][0].items() if k != "seconds"}
+        assert one == {k: v for k, v in rep["cells"][name]["planar-design"]["runs"][0].items() if k != "seconds"}
     fell1 = any(row[c]["fall_rate"] > 0 for row in rep1["cells"].values() for c in row)
     assert res.exit_code == (1 if fell1 else 0)
     assert fell or not fell1
@@ -99,4 +103,11 @@ def test_bad_grid_exits_2_and_writes_nothing(tmp_path, text, key):
     out = tmp_path / "out"
     res = runner.invoke(app, ["robustness", str(STUDY), "--grid", str(grid), "--out", str(out)])
     assert res.exit_code == 2 and key in res.output, res.output
+    assert "Traceback" not in res.output and not out.exists()
+
+
+def test_unknown_cells_exit_2_and_write_nothing(tmp_path):
+    out = tmp_path / "out"
+    res = runner.invoke(app, ["robustness", str(STUDY), "--cells", "rigid-d1e-3,moon-gravity", "--out", str(out)])
+    assert res.exit_code == 2 and "--cells" in res.output and "moon-gravity" in res.output, res.output
     assert "Traceback" not in res.output and not out.exists()

@@ -138,6 +138,8 @@ def robustness(study: StudyArg = None,
                grid: Annotated[Path | None, typer.Option(help="Grid YAML (default: the shipped one).")] = None,
                trials: Annotated[int | None, typer.Option(min=1, help="Override the grid's trials.")] = None,
                steps: Annotated[int | None, typer.Option(min=2, help="Override the grid's steps.")] = None,
+               cells: Annotated[str | None, typer.Option(help="Only these cells of the grid (comma-separated names).")]
+               = None,
                max_fall_rate: Annotated[float, typer.Option(help="Exit 1 when a cell falls more often.")] = 0.0,
                workers: Annotated[int, typer.Option(min=1, help="Parallel processes.")] = os.cpu_count() or 1,
                out: Annotated[Path, typer.Option("--out")] = Path("out/robustness")) -> None:
@@ -145,6 +147,8 @@ def robustness(study: StudyArg = None,
     and controller). Exit 1 when any cell's fall rate exceeds --max-fall-rate."""
     g = load_grid(grid)
     g = g.model_copy(update={k: v for k, v in (("trials", trials), ("steps", steps)) if v is not None})
+    if cells is not None:
+        g = g.model_copy(update={"cells": _chosen_cells(g, cells)})
     for i, cell in enumerate(g.cells):
         try:
             check_model(cell.model, None)
@@ -181,6 +185,17 @@ def robustness(study: StudyArg = None,
     _print_table(matrix, labels)
     if any(matrix[c][lb]["fall_rate"] > max_fall_rate for c in matrix for lb in labels):
         raise typer.Exit(1)
+
+
+def _chosen_cells(grid: RobustnessGrid, names: str) -> list:
+    """The grid's cells named in ``names`` (comma-separated), in the grid's order."""
+    wanted = [n.strip() for n in names.split(",") if n.strip()]
+    known = [c.name for c in grid.cells]
+    unknown = [n for n in wanted if n not in known]
+    if unknown or not wanted:
+        raise ConfigError("--cells", "", f"unknown cells {unknown} (the grid has {known})" if unknown
+                          else "no cell named")
+    return [c for c in grid.cells if c.name in wanted]
 
 
 def _print_table(matrix: dict, labels: list[str]) -> None:
