@@ -4,7 +4,8 @@ differences, and the worst-direction evaluation against its first-order bound.""
 import numpy as np
 import pytest
 
-from bipedctl.bmi.fragility import fragility, modulus_gradients
+from bipedctl.bmi.direct import modulus_gradients
+from bipedctl.bmi.fragility import fragility
 from bipedctl.bmi.plants import MatrixPlant
 
 
@@ -12,7 +13,7 @@ from bipedctl.bmi.plants import MatrixPlant
 def test_modulus_gradients_match_central_differences(seed):
     p = MatrixPlant.random(6, 7, rho=1.1, seed=seed, quadratic=0.05)
     xi = 0.1 * np.random.default_rng(seed).normal(size=7)
-    mod, grad = modulus_gradients(p(xi))
+    mod, grad = modulus_gradients(p(xi).A, p(xi).dA)
     order = np.argsort(-mod)
     h = 1e-6
     fd = np.array([(np.sort(np.abs(np.linalg.eigvals(p(xi + h * e).A)))[::-1]

@@ -32,16 +32,24 @@ from bipedctl.bmi.iterate import Callback, DesignResult, Evaluation, IterationRe
 from bipedctl.bmi.linear import Linearization, h2_norm, spectral_radius
 
 
+def modulus_gradients(A: np.ndarray, dA: np.ndarray, top: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(|λ_i|, ∂|λ_i|/∂ξ_k) for the ``top`` eigenvalues of A by modulus (default: all; rows i,
+    columns the parameters k of dA (p, n, n)): Re(λ̄_i/|λ_i| · u_iᴴ A_k v_i / u_iᴴ v_i), 0 where
+    λ_i = 0."""
+    lam, left, right = eig(A, left=True, right=True)
+    idx = np.argsort(-np.abs(lam))[:top]
+    lam, left, right = lam[idx], left[:, idx], right[:, idx]
+    num = np.einsum("xi,pxy,yi->ip", left.conj(), dA, right)  # u_iᴴ A_k v_i for every i, k at once
+    den = np.einsum("xi,xi->i", left.conj(), right)
+    mod = np.abs(lam)
+    phase = np.divide(np.conj(lam), mod, out=np.zeros_like(lam), where=mod > 0)
+    return mod, np.real(phase[:, None] * num / den[:, None])
+
+
 def radius_gradient(A: np.ndarray, dA: np.ndarray) -> tuple[float, np.ndarray]:
     """ρ(A) and ∂ρ/∂ξ_k for A's sensitivities dA (p, n, n), at the dominant eigenvalue."""
-    lam, left, right = eig(A, left=True, right=True)
-    k = int(np.argmax(np.abs(lam)))
-    u, v, lk = left[:, k], right[:, k], lam[k]
-    r = float(abs(lk))
-    if r == 0:
-        return 0.0, np.zeros(dA.shape[0])
-    num = np.einsum("i,pij,j->p", u.conj(), dA, v)  # uᴴ A_k v for every k at once
-    return r, np.real(np.conj(lk) / r * num / (u.conj() @ v))
+    mod, grad = modulus_gradients(A, dA, top=1)
+    return float(mod[0]), grad[0]
 
 
 def h2_squared_gradient(lin: Linearization) -> tuple[float, np.ndarray]:

@@ -2,8 +2,8 @@
 
 A controller is fragile (Keel & Bhattacharyya, "Robust, fragile, or optimal?", 1997) when
 small changes of its own parameters destroy what it was designed for. For every eigenvalue
-λ_i of A(ξ), ∂|λ_i|/∂ξ_k = Re(λ̄_i/|λ_i| · u_iᴴ A_k v_i / u_iᴴ v_i) (the same formula as
-bmi/direct.radius_gradient), so to first order a change δ of the free entries with
+λ_i of A(ξ), ∂|λ_i|/∂ξ_k = Re(λ̄_i/|λ_i| · u_iᴴ A_k v_i / u_iᴴ v_i) (bmi/direct.modulus_gradients,
+which radius_gradient uses too), so to first order a change δ of the free entries with
 ‖δ‖ = ε moves |λ_i| by at most ε‖∇|λ_i|‖, along ∇|λ_i|. This module evaluates the plant
 there, at the few eigenvalues whose first-order worst case is largest, and reports what ρ
 really is at those points.
@@ -19,20 +19,10 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.linalg import eig
 
+from bipedctl.bmi.direct import modulus_gradients
 from bipedctl.bmi.iterate import Plant
-from bipedctl.bmi.linear import Linearization, spectral_radius
-
-
-def modulus_gradients(lin: Linearization) -> tuple[np.ndarray, np.ndarray]:
-    """(|λ_i|, ∂|λ_i|/∂ξ_k) for every eigenvalue of A (rows i, columns the free entries k)."""
-    lam, left, right = eig(lin.A, left=True, right=True)
-    num = np.einsum("xi,pxy,yi->ip", left.conj(), lin.dA, right)  # u_iᴴ A_k v_i
-    den = np.einsum("xi,xi->i", left.conj(), right)
-    mod = np.abs(lam)
-    phase = np.where(mod > 0, np.conj(lam) / np.where(mod > 0, mod, 1.0), 0.0)
-    return mod, np.real(phase[:, None] * num / den[:, None])
+from bipedctl.bmi.linear import spectral_radius
 
 
 @dataclass
@@ -62,7 +52,7 @@ def fragility(plant: Plant, xi: np.ndarray, relative_step: float = 0.01, modes: 
     if not np.isfinite(rho):
         return Fragility(relative_step, float("nan"), rho, float("nan"), float("nan"), [], rho)
     eps = relative_step * float(np.linalg.norm(xi[free] / d))
-    mod, grad = modulus_gradients(lin)
+    mod, grad = modulus_gradients(lin.A, lin.dA)
     grad = grad * d  # in the units z
     norms = np.linalg.norm(grad, axis=1)
     bound = mod + eps * norms

@@ -168,6 +168,10 @@ class StancePhase:
         Kq, Kv = self.layout.gains(xi, self.stance)
         return np.einsum("me,nsex->nsmx", Kq, self.Ec) + np.einsum("me,nsex->nsmx", Kv, self.Edc)
 
+    def correction_inputs(self, xi: np.ndarray) -> np.ndarray:
+        """G Uc(ξ): ∂ẋ/∂x₀ at the correction's stages, (W, 4, 2n, 2n)."""
+        return np.einsum("nsxm,nsmy->nsxy", self.G[: len(self.Ec)], self.correction(xi))
+
     def feedback(self, xi: np.ndarray, every: int = 1) -> np.ndarray:
         """U(ξ) at the stages of every ``every``-th node: (N / every, 4, m, 2n)."""
         Kq, Kv = self.layout.gains(xi, self.stance)
@@ -207,7 +211,7 @@ class StancePhase:
         cols = np.array([e.col for e in entries], dtype=int)
         wq = np.array([e.wq for e in entries])[:, None]
         wv = np.array([e.wv for e in entries])[:, None]
-        Gc = np.einsum("nsxm,nsmy->nsxy", self.G[: len(self.Ec)], self.correction(xi))
+        Gc = self.correction_inputs(xi)
         I = np.eye(nx)
         Phi = np.eye(nx)
         Psi = np.zeros((len(params), nx, nx))
@@ -244,7 +248,7 @@ class StancePhase:
         and Jc_k = ∂ẋ/∂x₀ there (the post-impact correction's direct effect; 0 without it)."""
         nx, h = 2 * self.model.n, self.phase.h
         J = self.F0 + np.einsum("nsxm,nsmy->nsxy", self.G, self.feedback(xi))
-        Gc = np.einsum("nsxm,nsmy->nsxy", self.G[: len(self.Ec)], self.correction(xi))
+        Gc = self.correction_inputs(xi)
         I, none = np.eye(nx), np.zeros((nx, nx))
         Phi, out = np.eye(nx), []
         for k in range(self.phase.steps):

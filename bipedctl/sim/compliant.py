@@ -19,7 +19,7 @@ from bipedctl.control.layout import ControllerLayout
 from bipedctl.gait.orbit import Orbit
 from bipedctl.model.robot import RobotModel
 from bipedctl.model.units import in_robot_units
-from bipedctl.sim.law import PhaseLaw, with_start
+from bipedctl.sim.law import stance_laws
 from bipedctl.sim.rigid import SimulationResult, hip_height_limit
 from bipedctl.sim.switching import PhaseLog, StanceSwitching, section_state
 
@@ -56,9 +56,7 @@ class CompliantSimulator:
         self.T = orbit.T
         self.min_hip_height = hip_height_limit(model, orbit) if min_hip_height is None else min_hip_height
         self.x_star = orbit.x_star
-        laws = {s: with_start(f) for s, f in laws.items()} if laws else {
-            s: PhaseLaw(model, orbit, layout, s, xi, torque_limit).fn for s in ("R", "L")}
-        self.starts = {s: orbit.phase(s).nodes[:, 0].copy() for s in ("R", "L")}  # x₀ before a first switch
+        laws, self.starts = stance_laws(model, orbit, layout, xi, torque_limit, laws)
         X = cs.MX.sym("X", 2 * ne + 4)
         qe, qde, z = X[:ne], X[ne:2 * ne], X[2 * ne:]
         stance = cs.MX.sym("left_stance")  # 0: right-stance law, 1: left-stance law

@@ -134,6 +134,16 @@ def posture_law(model: RobotModel, q_ref: np.ndarray, kp: float, kd: float) -> c
     return with_start(cs.Function("posture", [x], [-kp * (Bt @ (x[:n] - cs.DM(q_ref))) - kd * (Bt @ x[n:])]))
 
 
+def stance_laws(model: RobotModel, orbit: Orbit, layout: ControllerLayout, xi, torque_limit=None,
+                laws: dict[str, cs.Function] | None = None) -> tuple[dict[str, cs.Function], dict[str, np.ndarray]]:
+    """The soft-contact simulators' laws u(x, x₀) per stance (``laws`` replacing the designed
+    ones, e.g. for a drop test) and the start state x₀ each phase has before a first switch
+    (the orbit's own: no correction)."""
+    fns = ({s: with_start(f) for s, f in laws.items()} if laws else
+           {s: PhaseLaw(model, orbit, layout, s, xi, torque_limit).fn for s in ("R", "L")})
+    return fns, {s: orbit.phase(s).nodes[:, 0].copy() for s in ("R", "L")}
+
+
 def with_start(f: cs.Function) -> cs.Function:
     """A law u(x) as the simulators call every law, u(x, x₀) (x₀ the phase's start state,
     which only the post-impact correction reads); a law u(x, x₀) unchanged."""

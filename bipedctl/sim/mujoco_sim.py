@@ -21,7 +21,7 @@ from bipedctl.gait.orbit import Orbit
 from bipedctl.model.mjcf import FOOT_GEOM, BaseMap, to_mjcf, uses_free_joint
 from bipedctl.model.robot import RobotModel
 from bipedctl.model.units import in_robot_units
-from bipedctl.sim.law import PhaseLaw, with_start
+from bipedctl.sim.law import stance_laws
 from bipedctl.sim.rigid import SimulationResult, hip_height_limit
 from bipedctl.sim.switching import DIVERGED, HIP_TOO_LOW, PhaseLog, StanceSwitching, rate_limit, section_state
 
@@ -53,10 +53,8 @@ class MujocoSimulator:
         self.free = uses_free_joint(model.spec)
         self.base_map = BaseMap.of(model.spec) if self.free else None
         self._from_mujoco = Buffered(self.base_map.from_mujoco_function(self.n - 3)) if self.free else None
-        laws = {s: with_start(f) for s, f in laws.items()} if laws else {
-            s: PhaseLaw(model, orbit, layout, s, xi, c.torque_limit).fn for s in ("R", "L")}
+        laws, self.starts = stance_laws(model, orbit, layout, xi, c.torque_limit, laws)
         self.laws = {s: Buffered(f) for s, f in laws.items()}
-        self.starts = {s: orbit.phase(s).nodes[:, 0].copy() for s in ("R", "L")}  # x₀ before a first switch
         self.feet = [mj.mj_name2id(self.mj, mj.mjtObj.mjOBJ_GEOM, FOOT_GEOM[s]) for s in ("right", "left")]
         self.substeps = max(1, round(c.control_period / c.timestep))
         self.control_period = self.substeps * self.mj.opt.timestep
