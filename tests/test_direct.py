@@ -7,8 +7,14 @@ import numpy as np
 import pytest
 
 from bipedctl.bmi import h2_norm, spectral_radius
-from bipedctl.bmi.direct import design_direct, exp_certificate, h2_squared_gradient, radius_gradient
-from bipedctl.bmi.linear import Linearization
+from bipedctl.bmi.direct import (
+    design_direct,
+    exp_certificate,
+    h2_squared_gradient,
+    radius_gradient,
+    resolvent_gradient,
+)
+from bipedctl.bmi.linear import Linearization, stability_radius
 from bipedctl.bmi.plants import MatrixPlant
 
 
@@ -190,3 +196,80 @@ def test_a_start_whose_model_is_not_finite_ends_cleanly():
     res, cert = design_direct(fell, np.zeros(6), "exp", target_rho=0.9, max_iter=5)
     assert res.status == "not_converged" and res.initial.spectral_radius == np.inf
     assert "outside the objective's domain" in res.reason
+
+
+def test_stability_radius_of_a_normal_matrix_is_its_distance_to_the_circle():
+    Q, _ = np.linalg.qr(np.random.default_rng(3).normal(size=(5, 5)))
+    A = Q @ np.diag([0.7, -0.5, 0.2, 0.1, -0.05]) @ Q.T
+    assert stability_radius(A).value == pytest.approx(0.3, rel=1e-8)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_stability_radius_is_the_size_of_the_smallest_destabilizing_error(seed):
+    """A + r u vᴴ has the eigenvalue e^{iω} (‖r u vᴴ‖ = r), and no frequency on a fine grid
+    has a smaller σ_min(zI − A): r is the distance to instability, not an estimate of it."""
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(6, 6)) + 4 * np.triu(rng.normal(size=(6, 6)), 1)  # strongly non-normal
+    A *= 0.8 / spectral_radius(A)
+    sr = stability_radius(A)
+    assert 0 < sr.value < 1 - spectral_radius(A)  # non-normality: below the normal-matrix figure
+    worst = A + sr.value * np.outer(sr.u, sr.v.conj())
+    z = np.exp(1j * sr.omega)
+    assert np.min(np.abs(np.linalg.eigvals(worst) - z)) < 1e-6
+    grid = np.linspace(0, 2 * np.pi, 20001)
+    brute = min(np.linalg.svd(np.exp(1j * w) * np.eye(6) - A, compute_uv=False)[-1] for w in grid)
+    assert sr.value <= brute + 1e-12 and sr.value == pytest.approx(brute, rel=1e-4)
+    assert stability_radius(A / 0.8 * 1.05).value == 0.0  # not Schur stable: no margin
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_resolvent_gradient_matches_central_differences(seed):
+    p = MatrixPlant.random(6, 8, rho=0.8, seed=seed, quadratic=0.05)
+    xi = 0.1 * np.random.default_rng(seed).normal(size=8)
+    j, g = resolvent_gradient(p(xi).A, p(xi).dA)
+    assert j == pytest.approx(1 / stability_radius(p(xi).A).value)
+    fd = _central(lambda z: 1 / stability_radius(p(z).A).value, xi)
+    np.testing.assert_allclose(g, fd, rtol=1e-4, atol=1e-8 * abs(j))
+
+
+def test_robust_design_widens_the_stability_radius_in_the_given_chart():
+    p = MatrixPlant.random(6, 12, rho=0.8, seed=5, quadratic=0.02)
+    T = np.diag([1.0, 1.0, 1.0, 0.3, 0.3, 0.3])
+    xi0 = np.zeros(12)
+    start = stability_radius(T @ p(xi0).A @ np.linalg.inv(T)).value
+    res, cert = design_direct(p, xi0, "robust", chart=T, max_iter=200)
+    end = stability_radius(T @ p(res.xi).A @ np.linalg.inv(T)).value
+    assert res.kind == "exp" and res.status == "converged"
+    assert end > 1.5 * start and cert["stability_radius"] == pytest.approx(end, rel=1e-6)
+    assert end > stability_radius(p(res.xi).A).value or not np.allclose(T, np.eye(6))  # the chart matters
+
+
+def test_robust_objective_through_the_cli_and_its_config_error(tmp_path, orbit):
+    """The planar study with exp.objective: stability_radius: BFGS on ρ to a stable design,
+    then on 1/r; without method: bfgs the study is refused (exit 2, nothing written)."""
+    import yaml
+    from typer.testing import CliRunner
+
+    from bipedctl.cli.main import app
+    from bipedctl.config.loader import config_path
+
+    src = config_path("studies", "biped2d-exp")
+    spec = yaml.safe_load(src.read_text())
+    for key in ("robot", "gait", "controller", "orbit"):
+        if key in spec:
+            spec[key] = str((src.parent / spec[key]).resolve())
+    spec["exp"] = {"method": "bfgs", "objective": "stability_radius", "bfgs_iterations": 40, "target_rho": 0.9}
+    study = tmp_path / "robust.yaml"
+    study.write_text(yaml.safe_dump(spec))
+    out = tmp_path / "robust"
+    res = CliRunner().invoke(app, ["design", "exp", str(study), "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["direct"]["stable_stage"]["bfgs_status"] == "target met"
+    assert rep["direct"]["stability_radius"] > 0 and rep["final"]["spectral_radius"] < 1
+    spec["exp"] = {"objective": "stability_radius"}
+    study.write_text(yaml.safe_dump(spec))
+    bad = tmp_path / "bad"
+    res = CliRunner().invoke(app, ["design", "exp", str(study), "--out", str(bad)])
+    assert res.exit_code == 2 and "exp.objective" in res.output and "Traceback" not in res.output
+    assert not bad.exists()

@@ -29,7 +29,7 @@ import numpy as np
 from scipy.linalg import eig, solve_discrete_lyapunov
 
 from bipedctl.bmi.iterate import Callback, DesignResult, Evaluation, IterationRecord, Plant
-from bipedctl.bmi.linear import Linearization, h2_norm, spectral_radius
+from bipedctl.bmi.linear import Linearization, h2_norm, spectral_radius, stability_radius
 
 
 def modulus_gradients(A: np.ndarray, dA: np.ndarray, top: int | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -62,6 +62,18 @@ def h2_squared_gradient(lin: Linearization) -> tuple[float, np.ndarray]:
     QAP = Q @ A @ P  # tr(Q A_k P Aᵀ) = ⟨A_k, Q A P⟩ (Q, P symmetric)
     grad = 2 * np.einsum("pij,ij->p", lin.dA, QAP) + 2 * np.einsum("pij,ij->p", lin.dB, Q @ B)
     return float(np.trace(C @ P @ C.T)), grad
+
+
+def resolvent_gradient(A: np.ndarray, dA: np.ndarray) -> tuple[float, np.ndarray]:
+    """1/r(A) (the H∞ norm of (zI − A)⁻¹ on the unit circle, r the stability radius of
+    bmi/linear.stability_radius) and its gradient: at the minimizing z with singular pair
+    (u, v), ∂r/∂ξ_k = −Re(uᴴ A_k v), so ∂(1/r)/∂ξ_k = Re(uᴴ A_k v)/r² (inf and zeros when A
+    is not Schur stable)."""
+    sr = stability_radius(A)
+    if sr.value <= 0:
+        return float("inf"), np.zeros(dA.shape[0])
+    grad = np.real(np.einsum("x,pxy,y->p", sr.u.conj(), dA, sr.v))
+    return 1.0 / sr.value, grad / sr.value**2
 
 
 def weak_wolfe(f, x, fx, gx, d, c1: float = 1e-4, c2: float = 0.9, max_iter: int = 40):
@@ -148,10 +160,12 @@ class _Counter:
 
 def design_direct(plant: Plant, xi0: np.ndarray, kind: str, *, max_iter: int = 200,
                   target_rho: float | None = None, max_rho: float = 1.0, scale: np.ndarray | None = None,
-                  on_iteration: Callback | None = None) -> tuple[DesignResult, dict]:
-    """BFGS on ρ(A(ξ)) (``kind`` "exp", stopping below ``target_rho`` if given) or on
+                  chart: np.ndarray | None = None, on_iteration: Callback | None = None) -> tuple[DesignResult, dict]:
+    """BFGS on ρ(A(ξ)) (``kind`` "exp", stopping below ``target_rho`` if given), on
     ‖T_dc(ξ)‖²_H2 subject to ρ(A(ξ)) < max(max_rho, ρ of the start) ("h2", which needs a
-    stable start). ``scale`` sets the units z = ξ_free / scale, as in :func:`design_exp`.
+    stable start), or on 1/r(T A(ξ) T⁻¹), r the stability radius ("robust": the largest
+    unstructured error of A, measured in the chart T, that the design survives; T =
+    ``chart``, default I). ``scale`` sets the units z = ξ_free / scale, as in :func:`design_exp`.
     Returns the result (the report's schema: one record per BFGS iteration) and the
     certificate with the number of plant evaluations."""
     t_start = time.perf_counter()
@@ -176,6 +190,17 @@ def design_direct(plant: Plant, xi0: np.ndarray, kind: str, *, max_iter: int = 2
             r, g = radius_gradient(lin.A, lin.dA)
             return r, g * d
         stop = None if target_rho is None else (lambda _z, fz: fz < target_rho)
+    elif kind == "robust":
+        T = np.eye(first.n) if chart is None else np.asarray(chart, dtype=float)
+        T_inv = np.linalg.inv(T)
+
+        def f(z):
+            lin = evals(xi_of(z))
+            if not np.all(np.isfinite(lin.A)):
+                return float("inf"), np.zeros(len(z))
+            j, g = resolvent_gradient(T @ lin.A @ T_inv, np.einsum("xi,pij,jy->pxy", T, lin.dA, T_inv))
+            return j, g * d
+        stop = None
     elif kind == "h2":
         if initial.spectral_radius >= 1:
             return (DesignResult("h2", "not_converged", "the starting design is not exponentially stable "
@@ -199,7 +224,7 @@ def design_direct(plant: Plant, xi0: np.ndarray, kind: str, *, max_iter: int = 2
         lin = evals(xi_of(z))
         ev = Evaluation.of(lin)
         now = time.perf_counter()
-        mu = 1 - ev.spectral_radius**2 if kind == "exp" else fz
+        mu = fz if kind == "h2" else 1 - ev.spectral_radius**2
         rec = IterationRecord(it, ev.spectral_radius, ev.eigenvalues, ev.h2_norm, step, mu, float(z @ z),
                               ev.spectral_radius, fz, "BFGS", 1, now - clock[0], now - clock[0])
         clock[0] = now
@@ -213,11 +238,14 @@ def design_direct(plant: Plant, xi0: np.ndarray, kind: str, *, max_iter: int = 2
     final = Evaluation.of(lin)
     if not np.isfinite(final.spectral_radius):
         converged, cert = False, {}
-    elif kind == "exp":
-        converged = target_rho is None or final.spectral_radius < target_rho
+    elif kind in ("exp", "robust"):
+        converged = (final.spectral_radius < 1 if kind == "robust"
+                     else target_rho is None or final.spectral_radius < target_rho)
         mu, W = exp_certificate(lin.A)
         cert = {"lemma1_mu": mu, "W_min_eigenvalue": float(np.linalg.eigvalsh(W).min()),
                 "W_condition": float(np.linalg.cond(W))}
+        if kind == "robust":
+            cert["stability_radius"] = 1.0 / fz if np.isfinite(fz) and fz > 0 else 0.0
     else:
         converged = final.h2_norm < initial.h2_norm and final.spectral_radius < cap
         P = solve_discrete_lyapunov(lin.A, lin.B @ lin.B.T)
@@ -225,6 +253,6 @@ def design_direct(plant: Plant, xi0: np.ndarray, kind: str, *, max_iter: int = 2
                 "rho_cap": cap}
     cert |= {"plant_evaluations": evals.evaluations, "bfgs_status": status,
              "seconds": time.perf_counter() - t_start}
-    result = DesignResult(kind, "converged" if converged else "not_converged", f"BFGS: {status}",
-                          initial, final, xi, records, "bfgs")
+    result = DesignResult("exp" if kind == "robust" else kind, "converged" if converged else "not_converged",
+                          f"BFGS: {status}", initial, final, xi, records, "bfgs")
     return result, cert

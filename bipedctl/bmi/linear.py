@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
+from scipy.optimize import minimize_scalar
 
 
 @dataclass(frozen=True)
@@ -69,3 +70,37 @@ def peak_gain(A: np.ndarray, horizon: int = 50) -> tuple[float, int]:
         if g > best:
             best, k_best = g, k
     return best, k_best
+
+
+@dataclass(frozen=True)
+class StabilityRadius:
+    """r(A) = min_{|z| = 1} σ_min(zI − A) at z = e^{iω}, with the singular pair (u, v) there:
+    (zI − A)v = r u. r is the smallest ‖Δ‖₂ of a complex Δ with ρ(A + Δ) ≥ 1 (Hinrichsen &
+    Pritchard), 1/r the H∞ norm of the resolvent (zI − A)⁻¹; 0 when A is not Schur stable.
+    Unlike ρ it sees non-normality: a ρ 0.69 design with ‖A‖ = 57 has r ≈ 0.02."""
+
+    value: float
+    omega: float
+    u: np.ndarray
+    v: np.ndarray
+
+
+def _smallest_singular(A: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    eye = np.eye(len(A))
+    return np.linalg.svd(np.exp(1j * omega)[:, None, None] * eye - A, compute_uv=False)[:, -1]
+
+
+def stability_radius(A: np.ndarray, grid: int = 361) -> StabilityRadius:
+    """:class:`StabilityRadius` of A: σ_min(e^{iω}I − A) on ``grid`` frequencies of [0, π]
+    (A real: the circle's lower half mirrors the upper), then refined around the least."""
+    n = len(A)
+    if spectral_radius(A) >= 1:
+        return StabilityRadius(0.0, float("nan"), np.zeros(n), np.zeros(n))
+    omegas = np.linspace(0.0, np.pi, grid)
+    k = int(np.argmin(_smallest_singular(A, omegas)))
+    lo, hi = omegas[max(k - 1, 0)], omegas[min(k + 1, grid - 1)]
+    best = minimize_scalar(lambda w: float(_smallest_singular(A, np.array([w]))[0]), bounds=(lo, hi),
+                           method="bounded", options={"xatol": 1e-10})
+    omega = float(best.x)
+    U, s, Vh = np.linalg.svd(np.exp(1j * omega) * np.eye(n) - A)
+    return StabilityRadius(float(s[-1]), omega, U[:, -1], Vh[-1].conj())

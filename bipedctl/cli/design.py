@@ -27,6 +27,7 @@ from bipedctl.cli.common import console, handles_bad_input, write_atomic, write_
 from bipedctl.cli.study import Study
 from bipedctl.config.errors import ConfigError
 from bipedctl.control.layout import controller_yaml
+from bipedctl.model.legs import RobotScale
 from bipedctl.poincare.measured import MatchedChannels, touchdown_mismatch
 from bipedctl.report.meta import provenance
 from bipedctl.report.plots import design_progress_plot, eigenvalue_plot, gains_plot
@@ -103,6 +104,18 @@ def _mismatch_updater(st: Study, plant, pools, weight: float):
     return update
 
 
+def _robust_stage(st: Study, plant, stable, first: dict, cfg, scale: np.ndarray, on_iteration):
+    """From the stable design of BFGS on ρ, BFGS on 1/r (r the stability radius of A in the
+    state chart, velocities over the robot's time √(L/g)); the evaluations of both count."""
+    chart = plant.state_chart(RobotScale.of(st.model.spec).time) if hasattr(plant, "state_chart") else None
+    console.log(f"ρ {stable.final.spectral_radius:.4f} reached; maximizing the stability radius")
+    res, cert = design_direct(plant, stable.xi, "robust", max_iter=cfg.bfgs_iterations, scale=scale,
+                              chart=chart, on_iteration=on_iteration)
+    cert["plant_evaluations"] += first["plant_evaluations"]
+    cert["seconds"] += first["seconds"]
+    return res, cert | {"stable_stage": {k: first[k] for k in ("bfgs_status", "plant_evaluations")}}
+
+
 def _direct_h2(st: Study, plant, pools: list, xi0: np.ndarray, cfg, scale: np.ndarray, on_iteration):
     """BFGS on the H2 norm (bmi/direct.py); with matched channels, in ``cfg.rounds`` rounds,
     re-measuring the touchdown mismatches before each. Returns (result, certificate, rounds)."""
@@ -148,6 +161,8 @@ def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, override
         if cfg.method == "bfgs":
             res, direct = design_direct(plant, xi0, "exp", max_iter=cfg.bfgs_iterations, target_rho=cfg.target_rho,
                                         scale=scale, on_iteration=on_iteration)
+            if cfg.objective == "stability_radius" and res.final.spectral_radius < 1:
+                res, direct = _robust_stage(st, plant, res, direct, cfg, scale, on_iteration)
         else:
             solver = NonsmoothExpStep(w=cfg.w) if cfg.step == "nonsmooth" else None
             res = design_exp(plant, xi0, w=cfg.w, mode="relaxed" if solver else cfg.step,

@@ -430,6 +430,16 @@ class PoincarePlant:
         U, d, P = self.balanced_chart()
         return (U.T @ (P @ dx)) / d
 
+    def state_chart(self, time_scale: float) -> np.ndarray:
+        """T with T A T⁻¹ the matrix A of :meth:`__call__` in an orthonormal basis of S for
+        the norm ‖(δq, time_scale·δq̇)‖: every coordinate in radians (or metres), velocities
+        over the robot's own time √(L/g), so that "how big an error of A" means one thing
+        for positions and rates (the R of M = QR, M = diag(1, time_scale) U D)."""
+        U, d, _ = self.balanced_chart()
+        n = self.model.n
+        weights = np.concatenate([np.ones(n), np.full(n, time_scale)])
+        return np.linalg.qr((weights[:, None] * U) * d[None, :], mode="r")
+
     def in_section_chart(self, A: np.ndarray) -> np.ndarray:
         """A of a Linearization from ``__call__`` in the orthonormal chart of S (the state's
         own units, rad and rad/s): Uᵀ DP U = D A D⁻¹, undoing the balancing."""
