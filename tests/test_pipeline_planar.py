@@ -172,6 +172,53 @@ def test_impact_state_disturbances_against_finite_differences(study, orbit, plan
     assert plant(xi).B.shape == (plant.chart.shape[1], 2 * nx)
 
 
+def test_ground_height_disturbances_against_finite_differences(study, orbit):
+    """disturbances "ground_height": B = [DP w_R, D_R J_LR w_L] (w = v/(h_x v), the end state's
+    shift per metre of a higher touchdown) against the nonlinear stride with the guards
+    raised; w against the flow run to a raised guard itself; ∂B/∂ξ_k against central
+    differences in ξ (a missing term of either column would fail)."""
+    from bipedctl.poincare import PoincarePlant
+
+    rng = np.random.default_rng(4)
+    plant = PoincarePlant(study.model, orbit, study.layout, disturbances="ground_height")
+    xi = study.layout.xi0 + 0.2 * rng.normal(size=study.layout.xi0.shape)
+    DP, B, dDP, dB = plant.full_jacobians(xi)
+    P, xs, eps = plant.phases["R"].projection, orbit.x_star, 1e-6
+    B_fd = np.column_stack([P @ (plant.stride(xs, xi, eps * e) - plant.stride(xs, xi, -eps * e)) / (2 * eps)
+                            for e in np.eye(2)])
+    np.testing.assert_allclose(B_fd, P @ B, rtol=1e-5, atol=1e-6 * np.abs(B).max())
+    right = plant.phases["R"]
+    start = right.phase.nodes[:, 0]
+    shift = (right.flow(start, xi, ground=eps)[0] - right.flow(start, xi, ground=-eps)[0]) / (2 * eps)
+    np.testing.assert_allclose(shift, right.touchdown_shift, rtol=1e-5, atol=1e-6 * np.abs(shift).max())
+    assert shift[1] * right.touchdown_shift[1] > 0  # earlier, not later: the sign of δ/ḣ
+    for k in rng.choice(len(plant.free), 4, replace=False):
+        e = np.zeros_like(xi)
+        e[plant.free[k]] = 1e-5
+        Bp, Bm = plant.full_jacobians(xi + e)[1], plant.full_jacobians(xi - e)[1]
+        assert np.abs((Bp - Bm) / 2e-5 - dB[k]).max() < 1e-5 * np.abs(dB[k]).max()
+    assert plant(xi).B.shape == (plant.chart.shape[1], 2)
+
+
+def test_rigid_walk_on_stairs_matches_the_map_to_first_order(study, orbit):
+    """RigidSimulator.run(ground=…): one stride with the L→R touchdown δ higher ends where the
+    map's ground-height column says, to first order in δ; a flat ground is the default."""
+    from bipedctl.poincare import PoincarePlant
+    from bipedctl.sim import RigidSimulator
+
+    xi = study.layout.xi0
+    plant = PoincarePlant(study.model, orbit, study.layout, disturbances="ground_height")
+    _, B, _, _ = plant.full_jacobians(xi)
+    sim = RigidSimulator(study.model, orbit, study.layout, xi, rtol=1e-10)
+    flat = sim.run(steps=2).samples[-1]
+    np.testing.assert_array_equal(flat, sim.run(steps=2, ground=np.zeros(2)).samples[-1])
+    P = plant.phases["R"].projection
+    for delta in (1e-4, -1e-4):
+        walked = sim.run(steps=2, ground=np.array([delta, 0.0])).samples[-1]
+        predicted = B[:, 1] * delta
+        assert np.linalg.norm(P @ (walked - flat) - P @ predicted) < 0.05 * np.linalg.norm(P @ predicted)
+
+
 def test_state_output_is_the_chart(study, orbit, planar_plant):
     """output "state": C maps the chart s to x − x* itself, and the COM-velocity C of the
     same plant is its C_full times that; A and B do not depend on the output."""

@@ -26,11 +26,12 @@ cells:
   - {name: mujoco-4ms, model: mujoco, contact: {time_constant: 0.004}}
   - {name: mass-5pct, model: rigid, mass_error: 0.05}
   - {name: saturation, model: rigid, torque_limit: gait}
+  - {name: stairs+2mm, model: rigid, ground_step: 0.002, ground_roughness: 0.001}
 """
 
 
 def test_matrix_on_the_planar_design(tmp_path, planar_design):
-    """Two columns (one controller twice under another name), five cells, two seeds each:
+    """Two columns (one controller twice under another name), six cells, two seeds each:
     every cell summarized with its trials, same seeds in both columns."""
     pytest.importorskip("mujoco")
     design = planar_design(0.4, 15)
@@ -47,7 +48,8 @@ def test_matrix_on_the_planar_design(tmp_path, planar_design):
     assert res.exit_code == 0, res.output
     rep = json.loads((out / "robustness.json").read_text())
     assert list(rep["controllers"]) == ["planar-design", "twin"]
-    assert list(rep["cells"]) == ["rigid-d1e-3", "compliant-k1e8", "mujoco-4ms", "mass-5pct", "saturation"]
+    assert list(rep["cells"]) == ["rigid-d1e-3", "compliant-k1e8", "mujoco-4ms", "mass-5pct", "saturation",
+                                  "stairs+2mm"]
     for name, row in rep["cells"].items():
         a, b = row["planar-design"], row["twin"]
         assert a["trials"] == 2 and [t["seed"] for t in a["runs"]] == [0, 1]
@@ -80,6 +82,20 @@ def test_model_error_scales_every_link_within_bounds(rng):
     assert any(b.mass != a.mass for a, b in zip(spec.links, pert.links, strict=True))
 
 
+def test_uneven_ground_heights():
+    """ground_step alone: every touchdown that much higher; with roughness, footholds at
+    N(0, σ²): the touchdowns are their differences, so they sum to the last minus the first."""
+    from bipedctl.config.robustness import Cell
+
+    rng = np.random.default_rng(0)
+    assert Cell(name="flat", model="rigid").ground(5, rng) is None
+    np.testing.assert_array_equal(Cell(name="s", model="rigid", ground_step=0.002).ground(5, rng), 0.002)
+    rough = Cell(name="r", model="rigid", ground_roughness=0.01).ground(20000, np.random.default_rng(1))
+    assert rough.shape == (20000,) and abs(rough.mean()) < 1e-3
+    assert np.std(rough) == pytest.approx(0.01 * np.sqrt(2), rel=0.03)  # a difference of two footholds
+    assert np.corrcoef(rough[:-1], rough[1:])[0, 1] == pytest.approx(-0.5, abs=0.03)
+
+
 def test_default_grid_is_the_issues():
     g = load_grid(None)
     assert g.trials == 10 and g.steps == 100 and g.perturb == 0.01
@@ -94,6 +110,8 @@ def test_default_grid_is_the_issues():
     ("cells:\n  - {name: a, model: compliant, contact: {stifness: 1.0e6}}\n", "cells[0].contact.stifness"),
     ("cells:\n  - {name: a, model: mujoco, contact: {time_constant: -1}}\n", "cells[0].contact.time_constant"),
     ("cells:\n  - {name: a, model: rigid}\n  - {name: a, model: rigid}\n", "duplicate cell name"),
+    ("cells:\n  - {name: a, model: mujoco, ground_step: 0.002}\n", "uneven ground is a rigid-model condition"),
+    ("cells:\n  - {name: a, model: rigid, ground_roughness: -0.001}\n", "cells[0].ground_roughness"),
     ("trials: 0\ncells:\n  - {name: a, model: rigid}\n", "trials"),
     ("cells: [\n", "invalid YAML"),
 ])

@@ -63,8 +63,9 @@ def cell_trial(study: Path | None, controller: Path | None, cell: Cell, steps: i
     robot = build_model(perturbed_robot(st.model.spec, cell.mass_error, rng)) if cell.mass_error else None
     limit = (GaitScale.of(st.model).resolved(load_gait(st.paths["gait"])).torque_limit
              if cell.torque_limit == "gait" else cell.torque_limit)
+    ground = cell.ground(steps, rng)
     sim = make_simulator(st, orbit, st.layout.xi0, cell.model, cell.contact_spec(), steps, limit, robot)
-    r = sim.run(x0, steps, d)
+    r = sim.run(x0, steps, d) if ground is None else sim.run(x0, steps, d, ground=ground)
     out = {"seed": seed, "fell": r.fell, "reason": r.reason, "steps": r.steps,
            "seconds": time.perf_counter() - t0,
            "mean_com_velocity_deviation": float(np.mean(r.com_velocity_deviation))

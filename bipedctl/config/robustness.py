@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, PositiveInt
 
 from bipedctl.config.contact import CONTACT_SPECS, ContactSpec, MujocoContactSpec, override_errors
@@ -26,6 +27,18 @@ class Cell(Strict):
     disturbance: float = Field(0.0, ge=0)  # std of d[k] on the post-impact velocities [rad/s]
     mass_error: float = Field(0.0, ge=0, lt=1)  # every link mass and inertia × U(1 − a, 1 + a), per trial
     torque_limit: float | Literal["gait"] | None = None  # saturation [N m]; "gait": the gait's limit
+    # rigid ground that is not flat: every touchdown ground_step higher than its stance foot
+    # (stairs; also how a ground sinking by that much under the stance foot looks to the swing
+    # foot), and footholds at heights N(0, ground_roughness²) each [m]
+    ground_step: float = Field(0.0, ge=-0.05, le=0.05)
+    ground_roughness: float = Field(0.0, ge=0, le=0.05)
+
+    def ground(self, steps: int, rng: np.random.Generator) -> np.ndarray | None:
+        """The touchdown heights of ``steps`` phases, each above its stance foot (None: flat)."""
+        if not (self.ground_step or self.ground_roughness):
+            return None
+        footholds = self.ground_roughness * rng.normal(size=steps + 1)
+        return self.ground_step + np.diff(footholds)
 
     def contact_spec(self) -> ContactSpec | MujocoContactSpec | None:
         kind = CONTACT_OF.get(self.model)
@@ -47,6 +60,8 @@ class RobustnessGrid(Strict):
             if c.name in names:
                 errs.append((f"cells[{i}].name", f"duplicate cell name {c.name!r}"))
             names.add(c.name)
+            if (c.ground_step or c.ground_roughness) and c.model != "rigid":
+                errs.append((f"cells[{i}].ground_step", "uneven ground is a rigid-model condition"))
             if c.contact and c.model == "rigid":
                 errs.append((f"cells[{i}].contact", "the rigid model has no contact parameters"))
                 continue

@@ -80,9 +80,10 @@ class StudySpec(Strict):
     exp: ExpDesign = ExpDesign()
     h2: H2Design = H2Design()
     # d[k] of Problem 2: "velocities" (the paper's: the post-impact velocities of the L→R
-    # impact) or "impact_states" (every state component after both impacts: the gain from an
-    # impact model's error, positions included, to the next stride; see PoincarePlant)
-    disturbance_channels: Literal["velocities", "impact_states"] = "velocities"
+    # impact), "impact_states" (every state component after both impacts: the gain from an
+    # impact model's error, positions included, to the next stride) or "ground_height" (the
+    # ground at each touchdown higher or lower than the stance foot; see PoincarePlant)
+    disturbance_channels: Literal["velocities", "impact_states", "ground_height"] = "velocities"
     # H2 performance output c = C x: the COM velocity (the paper's), the whole state, or the
     # within-step contact margins' relative use (friction cone and normal force along both
     # stance phases, bipedctl/poincare/margins.py: margin_output)

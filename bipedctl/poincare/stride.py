@@ -140,6 +140,9 @@ class StancePhase:
         self.v_end = self._end_velocity()
         self.h_x = _np(self.guard(self.end)[1]).ravel()
         self.projection = np.eye(2 * n) - np.outer(self.v_end, self.h_x) / (self.h_x @ self.v_end)
+        # ∂x⁻/∂δ: the phase's end state when the ground at touchdown is δ higher than the
+        # stance foot (the guard h(x) = δ is met earlier, by δ/ḣ, along the end velocity)
+        self.touchdown_shift = self.v_end / (self.h_x @ self.v_end)
 
     def _correction_rows(self, fraction: float | None) -> tuple[np.ndarray, np.ndarray]:
         """∂e_c/∂x₀ and ∂ė_c/∂x₀ at the stages of the steps the post-impact correction acts
@@ -263,8 +266,9 @@ class StancePhase:
         return out
 
     # -- nonlinear production map --------------------------------------------------------
-    def flow(self, x0: np.ndarray, xi: np.ndarray) -> tuple[np.ndarray, float]:
-        """Integrate the closed loop from x0 to the guard; returns (x⁻, impact time)."""
+    def flow(self, x0: np.ndarray, xi: np.ndarray, ground: float = 0.0) -> tuple[np.ndarray, float]:
+        """Integrate the closed loop from x0 to the guard, the swing foot at height ``ground``
+        above the stance foot's level; returns (x⁻, impact time)."""
         h, N = self.phase.h, self.phase.steps
         U = self.feedback(xi)
         x = np.array(x0, dtype=float)
@@ -280,7 +284,7 @@ class StancePhase:
             zr = np.array(rk4(lambda xs, _: self.ff(xs), xr, tau)[1])
             return self._step(x, tau, zr, U[N - 1], none)
 
-        height = lambda tau: float(self.guard(last(tau))[0])  # noqa: E731
+        height = lambda tau: float(self.guard(last(tau))[0]) - ground  # noqa: E731
         lo, hi = 0.2 * h, 1.5 * h
         while height(hi) > 0 and hi < 3 * h:  # one RK4 step of more than ~2h is meaningless
             hi += 0.5 * h
@@ -293,6 +297,9 @@ class StancePhase:
 
     def _step(self, x, h, z, U, w):
         return rk4(lambda xs, j: _np(self._fcl(xs, z[j], U[j], w[j])).ravel(), x, h)[0]
+
+
+DISTURBANCES = ("velocities", "impact_states", "ground_height")
 
 
 @dataclass
@@ -310,8 +317,10 @@ class PoincarePlant:
     channels: np.ndarray | None = None
     output: str = "com_velocity"  # c = C x: "com_velocity" (the paper's) or "state" (C = I)
     # d[k]: "velocities" (the paper's: the post-impact velocities of the L→R impact, the
-    # ``channels``) or "impact_states" (every state component after both impacts: d = (d_L,
-    # d_R), 4n columns, d_L entering the left stance's start, d_R the right stance's)
+    # ``channels``), "impact_states" (every state component after both impacts: d = (d_L,
+    # d_R), 4n columns, d_L entering the left stance's start, d_R the right stance's) or
+    # "ground_height" (the ground's height at the two touchdowns against the stance foot's:
+    # d = (δ_start, δ_mid) [m], the R→L touchdown that starts the stride and the L→R one)
     disturbances: str = "velocities"
 
     def __post_init__(self) -> None:
@@ -320,7 +329,7 @@ class PoincarePlant:
         self.free = self.layout.free
         n = m.n
         self.channels = np.arange(n, 2 * n) if self.channels is None else self.channels
-        if self.disturbances not in ("velocities", "impact_states"):
+        if self.disturbances not in DISTURBANCES:
             raise ValueError(f"unknown disturbances {self.disturbances!r}")
         self.impact_jac = {}
         for s in ("R", "L"):
@@ -380,14 +389,17 @@ class PoincarePlant:
         """The nonlinear return map P(x, ξ, d) (x in full coordinates, on or near S)."""
         nx = 2 * self.model.n
         both = d is not None and self.disturbances == "impact_states"
+        ground = d is not None and self.disturbances == "ground_height"
+        if ground:  # the touchdown δ_start higher: x moved along the flow to the raised guard
+            x = x + d[0] * self.phases["R"].touchdown_shift
         xL0, _ = self.impact("R", x)
         if both:
             xL0 = xL0 + d[:nx]
-        xL, _ = self.phases["L"].flow(xL0, xi)
+        xL, _ = self.phases["L"].flow(xL0, xi, ground=d[1] if ground else 0.0)
         xR0, _ = self.impact("L", xL)
         if both:
             xR0 = xR0 + d[nx:]
-        elif d is not None:
+        elif d is not None and not ground:
             xR0 = xR0.copy()
             xR0[self.channels] += d
         return self.phases["R"].flow(xR0, xi)[0]
@@ -411,6 +423,13 @@ class PoincarePlant:
             dB = np.zeros((len(free), nx, 2 * nx))
             dB[ph_of == "R"] = np.concatenate([dDR @ J_LR @ DL, dDR], axis=2)
             dB[ph_of == "L", :, :nx] = DR @ J_LR @ dDL
+            return DP, B, dDP, dB
+        if self.disturbances == "ground_height":  # columns δ_start, δ_mid (see touchdown_shift)
+            w_start, w_mid = self.phases["R"].touchdown_shift, self.phases["L"].touchdown_shift
+            B = np.column_stack([DP @ w_start, DR @ J_LR @ w_mid])
+            dB = np.zeros((len(free), nx, 2))
+            dB[:, :, 0] = dDP @ w_start
+            dB[ph_of == "R", :, 1] = dDR @ (J_LR @ w_mid)
             return DP, B, dDP, dB
         B = DR[:, self.channels]
         dB = np.zeros((len(free), nx, len(self.channels)))
@@ -456,7 +475,7 @@ class PoincarePlant:
                              f"amplified {check['amplification']:.3g}× per step)")
             shape = self.chart.shape[1]
             p = len(self.free)
-            nd = 4 * self.model.n if self.disturbances == "impact_states" else len(self.channels)
+            nd = {"impact_states": 4 * self.model.n, "ground_height": 2}.get(self.disturbances, len(self.channels))
             return Linearization(np.full((shape, shape), np.nan), np.full((shape, nd), np.nan),
                                  np.full((self.C_full.shape[0], shape), np.nan),
                                  np.full((p, shape, shape), np.nan), np.full((p, shape, nd), np.nan))

@@ -113,7 +113,9 @@ class RigidSimulator:
         n = self.model.n
         return np.array(self.model.pinned(s).com(x[:n], x[n:])[1]).ravel()
 
-    def _phase(self, s: str, x0: np.ndarray):
+    def _phase(self, s: str, x0: np.ndarray, ground: float = 0.0):
+        """One stance phase from x0 until the swing foot reaches ``ground`` (its touchdown
+        height above the stance foot's level), or a fall."""
         m, n = self.model, self.model.n
         dyn = self._dyn[s]
         memo, calls = {}, [0]
@@ -132,7 +134,7 @@ class RigidSimulator:
             return np.concatenate([x[n:], accel_force(x)[0]])
 
         def guard(_t, x):
-            return float(accel_force(x)[2][0])
+            return float(accel_force(x)[2][0]) - ground
 
         def lift(_t, x):
             return float(accel_force(x)[1][2])
@@ -181,8 +183,11 @@ class RigidSimulator:
 
     def run(self, x0: np.ndarray | None = None, steps: int = 100,
             disturbances: np.ndarray | None = None, keep_trajectories: bool = False,
-            progress=None) -> SimulationResult:
-        """Start at x0 on S_{R→L} (default x*), take ``steps`` steps (impacts)."""
+            progress=None, ground: np.ndarray | None = None) -> SimulationResult:
+        """Start at x0 on S_{R→L} (default x*), take ``steps`` steps (impacts). ``ground[k]``
+        is the height of the touchdown ending phase k above that phase's stance foot [m]
+        (default 0: flat). A constant δ is a stair of δ per step, and also how a ground that
+        gives way by δ under the stance foot looks to the swing foot."""
         n, m = self.model.n, self.model
         x = (self.x_star if x0 is None else np.asarray(x0, dtype=float)).copy()
         samples, ts, xs, stances, bases = [x.copy()], [], [], [], []
@@ -197,7 +202,7 @@ class RigidSimulator:
             xp = np.concatenate([x[:n], qd_plus])
             if disturbances is not None and new == "R":
                 xp[n:] += disturbances[k // 2]
-            sol, why = self._phase(new, xp)
+            sol, why = self._phase(new, xp, 0.0 if ground is None else float(ground[k]))
             if keep_trajectories:
                 ts.append(sol.t)
                 xs.append(sol.y)
