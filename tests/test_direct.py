@@ -245,8 +245,9 @@ def test_robust_design_widens_the_stability_radius_in_the_given_chart():
 
 
 def test_robust_objective_through_the_cli_and_its_config_error(tmp_path, orbit):
-    """The planar study with exp.objective: stability_radius: BFGS on ρ to a stable design,
-    then on 1/r; without method: bfgs the study is refused (exit 2, nothing written)."""
+    """The planar study with exp.objective: stability_radius, after BFGS on ρ and after the
+    BMI steps: the stable design, then BFGS on 1/r; an unknown
+    objective is refused (exit 2, nothing written)."""
     import yaml
     from typer.testing import CliRunner
 
@@ -258,16 +259,20 @@ def test_robust_objective_through_the_cli_and_its_config_error(tmp_path, orbit):
     for key in ("robot", "gait", "controller", "orbit"):
         if key in spec:
             spec[key] = str((src.parent / spec[key]).resolve())
-    spec["exp"] = {"method": "bfgs", "objective": "stability_radius", "bfgs_iterations": 40, "target_rho": 0.9}
     study = tmp_path / "robust.yaml"
-    study.write_text(yaml.safe_dump(spec))
-    out = tmp_path / "robust"
-    res = CliRunner().invoke(app, ["design", "exp", str(study), "--out", str(out)])
-    assert res.exit_code == 0, res.output
-    rep = json.loads((out / "report.json").read_text())
-    assert rep["direct"]["stable_stage"]["bfgs_status"] == "target met"
-    assert rep["direct"]["stability_radius"] > 0 and rep["final"]["spectral_radius"] < 1
-    spec["exp"] = {"objective": "stability_radius"}
+    for method in ("bfgs", "bmi"):
+        spec["exp"] = {"method": method, "objective": "stability_radius", "bfgs_iterations": 40,
+                       "target_rho": 0.9, "w": 5.0, "max_iter": 10}
+        study.write_text(yaml.safe_dump(spec))
+        out = tmp_path / f"robust-{method}"
+        res = CliRunner().invoke(app, ["design", "exp", str(study), "--out", str(out)])
+        assert res.exit_code == 0, res.output
+        rep = json.loads((out / "report.json").read_text())
+        assert ("stable_stage" in rep["direct"]) == (method == "bfgs")
+        assert rep["direct"]["stability_radius"] > 0 and rep["final"]["spectral_radius"] < 1
+        stable = [r for r in rep["iterations"] if r["spectral_radius"] < 0.9]
+        assert stable, "the exp stage reached the target first"
+    spec["exp"] = {"objective": "distance_to_instability"}
     study.write_text(yaml.safe_dump(spec))
     bad = tmp_path / "bad"
     res = CliRunner().invoke(app, ["design", "exp", str(study), "--out", str(bad)])

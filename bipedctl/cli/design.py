@@ -104,16 +104,19 @@ def _mismatch_updater(st: Study, plant, pools, weight: float):
     return update
 
 
-def _robust_stage(st: Study, plant, stable, first: dict, cfg, scale: np.ndarray, on_iteration):
-    """From the stable design of BFGS on ρ, BFGS on 1/r (r the stability radius of A in the
-    state chart, velocities over the robot's time √(L/g)); the evaluations of both count."""
+def _robust_stage(st: Study, plant, stable, first: dict | None, cfg, scale: np.ndarray, on_iteration):
+    """From the stable exp design (BMI steps, or BFGS on ρ with its certificate ``first``),
+    BFGS on 1/r, r the stability radius of A in the state chart (velocities over the robot's
+    time √(L/g))."""
     chart = plant.state_chart(RobotScale.of(st.model.spec).time) if hasattr(plant, "state_chart") else None
     console.log(f"ρ {stable.final.spectral_radius:.4f} reached; maximizing the stability radius")
     res, cert = design_direct(plant, stable.xi, "robust", max_iter=cfg.bfgs_iterations, scale=scale,
                               chart=chart, on_iteration=on_iteration)
-    cert["plant_evaluations"] += first["plant_evaluations"]
-    cert["seconds"] += first["seconds"]
-    return res, cert | {"stable_stage": {k: first[k] for k in ("bfgs_status", "plant_evaluations")}}
+    if first is not None:  # BFGS on ρ before: one count of the evaluations and the time
+        cert["plant_evaluations"] += first["plant_evaluations"]
+        cert["seconds"] += first["seconds"]
+        cert["stable_stage"] = {k: first[k] for k in ("bfgs_status", "plant_evaluations")}
+    return res, cert
 
 
 def _direct_h2(st: Study, plant, pools: list, xi0: np.ndarray, cfg, scale: np.ndarray, on_iteration):
@@ -161,14 +164,14 @@ def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, override
         if cfg.method == "bfgs":
             res, direct = design_direct(plant, xi0, "exp", max_iter=cfg.bfgs_iterations, target_rho=cfg.target_rho,
                                         scale=scale, on_iteration=on_iteration)
-            if cfg.objective == "stability_radius" and res.final.spectral_radius < 1:
-                res, direct = _robust_stage(st, plant, res, direct, cfg, scale, on_iteration)
         else:
             solver = NonsmoothExpStep(w=cfg.w) if cfg.step == "nonsmooth" else None
             res = design_exp(plant, xi0, w=cfg.w, mode="relaxed" if solver else cfg.step,
                              max_iter=cfg.max_iter, target_rho=cfg.target_rho, on_iteration=on_iteration,
                              history=list(history), scale=scale, certify=certifier, solver=solver,
                              step_iterations=cfg.step_iterations, w_growth=cfg.w_growth)
+        if cfg.objective == "stability_radius" and res.final.spectral_radius < 1:
+            res, direct = _robust_stage(st, plant, res, direct, cfg, scale, on_iteration)
     else:
         cfg = st.spec.h2.model_copy(update={k: v for k, v in overrides.items() if v is not None})
         opts = dict(w=cfg.w, target_h2=cfg.target_h2, max_rho=cfg.max_rho, on_iteration=on_iteration,

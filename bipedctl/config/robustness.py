@@ -28,8 +28,7 @@ class Cell(Strict):
     mass_error: float = Field(0.0, ge=0, lt=1)  # every link mass and inertia × U(1 − a, 1 + a), per trial
     torque_limit: float | Literal["gait"] | None = None  # saturation [N m]; "gait": the gait's limit
     # rigid ground that is not flat: every touchdown ground_step higher than its stance foot
-    # (stairs; also how a ground sinking by that much under the stance foot looks to the swing
-    # foot), and footholds at heights N(0, ground_roughness²) each [m]
+    # (stairs), and footholds at heights N(0, ground_roughness²) each [m]
     ground_step: float = Field(0.0, ge=-0.05, le=0.05)
     ground_roughness: float = Field(0.0, ge=0, le=0.05)
 

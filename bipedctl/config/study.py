@@ -25,9 +25,10 @@ class ExpDesign(Strict):
     # "bmi": the iteration (29) of BMI steps; "bfgs": BFGS on ρ(A(ξ)) itself (bmi/direct.py)
     method: Literal["bmi", "bfgs"] = "bmi"
     bfgs_iterations: PositiveInt = 300
-    # what BFGS minimizes: ρ(A(ξ)) or, from a stable design (reached first by BFGS on ρ),
-    # 1/r with r the stability radius of A in the state chart (bmi/linear.stability_radius):
-    # the largest error of the stride map, of any structure, the design provably survives
+    # the design's figure: ρ(A(ξ)) alone, or then, from the stable design either method
+    # reached, BFGS on 1/r with r the stability radius of A in the state chart
+    # (bmi/linear.stability_radius): the largest error of the stride map, of any structure,
+    # that the design provably survives
     objective: Literal["spectral_radius", "stability_radius"] = "spectral_radius"
     # Ipopt's cap per BMI step. At 300 the 3D default's first step ends at the cap, and the
     # design path then depends on the BLAS thread count (1 thread: ρ 0.6116 in 6 steps;
@@ -95,8 +96,6 @@ class StudySpec(Strict):
         from bipedctl.config.contact import override_errors
 
         errs, names = [], set()
-        if self.exp.objective == "stability_radius" and self.exp.method != "bfgs":
-            errs.append(("exp.objective", "stability_radius is minimized by BFGS: set exp.method: bfgs"))
         if self.h2.matched_channels and not self.design_models:
             errs.append(("h2.matched_channels", "needs design_models (the contact models to match)"))
         if self.exp.across_models and not self.design_models:

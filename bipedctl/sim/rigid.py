@@ -186,8 +186,7 @@ class RigidSimulator:
             progress=None, ground: np.ndarray | None = None) -> SimulationResult:
         """Start at x0 on S_{R→L} (default x*), take ``steps`` steps (impacts). ``ground[k]``
         is the height of the touchdown ending phase k above that phase's stance foot [m]
-        (default 0: flat). A constant δ is a stair of δ per step, and also how a ground that
-        gives way by δ under the stance foot looks to the swing foot."""
+        (default 0: flat; a constant δ: stairs of δ per step)."""
         n, m = self.model.n, self.model
         x = (self.x_star if x0 is None else np.asarray(x0, dtype=float)).copy()
         samples, ts, xs, stances, bases = [x.copy()], [], [], [], []

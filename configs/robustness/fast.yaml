@@ -15,10 +15,10 @@ cells:
   - {name: mujoco-4ms-mu0.5, model: mujoco, contact: {time_constant: 0.004, foot_radius: 0.01, friction: 0.5}}
   - {name: mass-10pct, model: rigid, mass_error: 0.1}
   - {name: saturation, model: rigid, torque_limit: gait, disturbance: 1.0e-3}
-  # rigid ground that is not flat: stairs of ±2 mm per step, and footholds N(0, 1 mm²). A
-  # ground that gives way by δ under the stance foot looks like a δ stair to the swing foot
-  # (MuJoCo 4 / 20 ms contact sinks 1.1 / 5.1 mm), and the touchdown is where the rigid
-  # design is most sensitive (issue "Robust beyond the rigid model")
+  # rigid ground that is not flat: stairs of ±2 mm per step, and footholds at heights
+  # N(0, 1 mm²). Millimetres at touchdown are what the shipped designs are most sensitive to
+  # (issue "Robust beyond the rigid model"; not a model of soft ground, which gives the
+  # height back: the paper-gait exp design walks compliant ground and falls on 1 mm stairs)
   - {name: rigid-step+2mm, model: rigid, ground_step: 0.002}
   - {name: rigid-step-2mm, model: rigid, ground_step: -0.002}
   - {name: rigid-uneven-1mm, model: rigid, ground_roughness: 0.001}
