@@ -100,7 +100,8 @@ def test_default_grid_is_the_issues():
     g = load_grid(None)
     assert g.trials == 10 and g.steps == 100 and g.perturb == 0.01
     models = [c.model for c in g.cells]
-    assert models.count("compliant") == 7 and models.count("mujoco") == 5
+    # the issue's 5 MuJoCo contacts and a near-rigid one (1 mm feet) beside them
+    assert models.count("compliant") == 7 and models.count("mujoco") == 6
 
 
 @pytest.mark.parametrize("text, key", [

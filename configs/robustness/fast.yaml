@@ -13,6 +13,10 @@ cells:
   - {name: mujoco-20ms, model: mujoco, contact: {time_constant: 0.02, foot_radius: 0.01, friction: 1.0}}
   - {name: mujoco-4ms-r2cm, model: mujoco, contact: {time_constant: 0.004, foot_radius: 0.02, friction: 1.0}}
   - {name: mujoco-4ms-mu0.5, model: mujoco, contact: {time_constant: 0.004, foot_radius: 0.01, friction: 0.5}}
+  # near-rigid MuJoCo (1 mm spheres, 1 ms contact, 0.1 ms step, 0.25 ms control): the closest
+  # to the project's point feet; the 1 cm spheres above roll about 5 mm per step, which helps
+  # some designs (the soft-landing exp walks 1 ms with them and falls with these) and not others
+  - {name: mujoco-1ms-r1mm, model: mujoco, contact: {time_constant: 0.001, foot_radius: 0.001, friction: 1.0, timestep: 0.0001, control_period: 0.00025}}
   - {name: mass-10pct, model: rigid, mass_error: 0.1}
   - {name: saturation, model: rigid, torque_limit: gait, disturbance: 1.0e-3}
   # rigid ground that is not flat: stairs of ±2 mm per step, and footholds at heights
