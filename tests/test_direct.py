@@ -278,3 +278,20 @@ def test_robust_objective_through_the_cli_and_its_config_error(tmp_path, orbit):
     res = CliRunner().invoke(app, ["design", "exp", str(study), "--out", str(bad)])
     assert res.exit_code == 2 and "exp.objective" in res.output and "Traceback" not in res.output
     assert not bad.exists()
+
+
+def test_eigenvalue_picture_of_a_model_that_is_not_finite(tmp_path):
+    """A stacked design whose measured model fell has a NaN A: its spectrum is empty and the
+    picture says so instead of raising (it did, after the design itself had ended cleanly)."""
+    from bipedctl.bmi.linear import eigenvalues
+    from bipedctl.report.plots import eigenvalue_plot
+
+    nan = np.full((3, 3), np.nan)
+    assert eigenvalues(nan).size == 0
+    np.testing.assert_allclose(np.sort(eigenvalues(np.diag([0.5, -0.2, 0.1])).real), [-0.2, 0.1, 0.5])
+    fig = eigenvalue_plot(tmp_path / "eig.png", {"initial": eigenvalues(nan), "designed": eigenvalues(np.eye(2) * 0.5)},
+                          target=0.7)
+    assert (tmp_path / "eig.png").stat().st_size > 1000
+    labels = [t.get_text() for t in fig.legends[0].get_texts()] if fig.legends else \
+        [t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()]
+    assert any("no finite model" in t for t in labels), labels

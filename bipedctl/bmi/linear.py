@@ -43,6 +43,12 @@ def spectral_radius(A: np.ndarray) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(A)))) if np.all(np.isfinite(A)) else float("inf")
 
 
+def eigenvalues(A: np.ndarray) -> np.ndarray:
+    """The eigenvalues of A; none for a non-finite A (a measured model that fell or missed
+    its fixed point), which pictures and reports then show as missing."""
+    return np.linalg.eigvals(A) if A.size and np.all(np.isfinite(A)) else np.zeros(0, dtype=complex)
+
+
 def dominant_eigenvalues(A: np.ndarray, k: int = 4) -> np.ndarray:
     ev = np.linalg.eigvals(A)
     return ev[np.argsort(-np.abs(ev))][:k]

@@ -20,7 +20,7 @@ from bipedctl.bmi.iterate import (
     design_h2,
     design_h2_rounds,
 )
-from bipedctl.bmi.linear import h2_norm, spectral_radius
+from bipedctl.bmi.linear import eigenvalues, h2_norm, spectral_radius
 from bipedctl.bmi.nonsmooth import NonsmoothExpStep, ReducedH2Step
 from bipedctl.cli.analyze import OutOpt, StudyArg, eigen_table
 from bipedctl.cli.common import console, handles_bad_input, write_atomic, write_json, write_page
@@ -202,8 +202,8 @@ def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, override
                   f"{res.final.spectral_radius:.4f}, H2 {res.initial.h2_norm:.4g} → {res.final.h2_norm:.4g}")
     out.mkdir(parents=True, exist_ok=True)
     target = getattr(cfg, "target_rho", None)
-    eigenvalue_plot(out / "eigenvalues.png", {"initial": np.linalg.eigvals(initial.A),
-                                              "designed": np.linalg.eigvals(final.A)}, target=target)
+    eigenvalue_plot(out / "eigenvalues.png", {"initial": eigenvalues(initial.A),
+                                              "designed": eigenvalues(final.A)}, target=target)
     design_progress_plot(out / "progress.png", [r.__dict__ for r in history], target=target,
                          initial={"spectral_radius": res.initial.spectral_radius, "h2_norm": res.initial.h2_norm})
     gains_plot(out / "gains.png", [(f"{b.phase} stance, {b.subsystem}: {b.kind}", m0, m1, rows, cols, b.free)

@@ -45,7 +45,8 @@ def eigenvalue_plot(path: Path, sets: dict[str, np.ndarray], target: float | Non
     for (label, ev), mk in zip(sets.items(), MARKERS, strict=False):
         ev = np.asarray(ev)
         shown = ev[np.abs(ev) <= lim] if label in inner else ev[:0]
-        h = ax.plot(shown.real, shown.imag, mk, mfc="none", label=f"{label} (ρ = {np.abs(ev).max():.4g})")[0]
+        rho = f"ρ = {np.abs(ev).max():.4g}" if ev.size else "no finite model"
+        h = ax.plot(shown.real, shown.imag, mk, mfc="none", label=f"{label} ({rho})")[0]
         ax2.semilogy(np.degrees(np.angle(ev)), np.maximum(np.abs(ev), 1e-6), mk, mfc="none", color=h.get_color())
         handles.append(h)
     ax.set(xlim=(-lim, lim), ylim=(-lim, lim), xlabel="Re λ", ylabel="Im λ", title="eigenvalues of A")
