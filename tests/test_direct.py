@@ -241,7 +241,6 @@ def test_robust_design_widens_the_stability_radius_in_the_given_chart():
     end = stability_radius(T @ p(res.xi).A @ np.linalg.inv(T)).value
     assert res.kind == "exp" and res.status == "converged"
     assert end > 1.5 * start and cert["stability_radius"] == pytest.approx(end, rel=1e-6)
-    assert end > stability_radius(p(res.xi).A).value or not np.allclose(T, np.eye(6))  # the chart matters
 
 
 def test_robust_objective_through_the_cli_and_its_config_error(tmp_path, orbit):

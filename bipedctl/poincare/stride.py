@@ -351,6 +351,11 @@ class PoincarePlant:
         else:
             raise ValueError(f"unknown output {self.output!r}")
 
+    @property
+    def disturbance_count(self) -> int:
+        """The columns of B: the channels, both impacts' full states, or the two touchdowns."""
+        return {"impact_states": 4 * self.model.n, "ground_height": 2}.get(self.disturbances, len(self.channels))
+
     def use_output(self, C_full: np.ndarray, name: str) -> None:
         """c = C x with another C (2n columns) built from this plant, e.g. the within-step
         contact margins of bipedctl.poincare.margins."""
@@ -420,14 +425,14 @@ class PoincarePlant:
         dDP[ph_of == "L"] = DR @ J_LR @ dDL @ J_RL
         if self.disturbances == "impact_states":  # columns: after R→L (into L stance), after L→R
             B = np.hstack([DR @ J_LR @ DL, DR])
-            dB = np.zeros((len(free), nx, 2 * nx))
+            dB = np.zeros((len(free), nx, self.disturbance_count))
             dB[ph_of == "R"] = np.concatenate([dDR @ J_LR @ DL, dDR], axis=2)
             dB[ph_of == "L", :, :nx] = DR @ J_LR @ dDL
             return DP, B, dDP, dB
         if self.disturbances == "ground_height":  # columns δ_start, δ_mid (see touchdown_shift)
             w_start, w_mid = self.phases["R"].touchdown_shift, self.phases["L"].touchdown_shift
             B = np.column_stack([DP @ w_start, DR @ J_LR @ w_mid])
-            dB = np.zeros((len(free), nx, 2))
+            dB = np.zeros((len(free), nx, self.disturbance_count))
             dB[:, :, 0] = dDP @ w_start
             dB[ph_of == "R", :, 1] = dDR @ (J_LR @ w_mid)
             return DP, B, dDP, dB
@@ -475,7 +480,7 @@ class PoincarePlant:
                              f"amplified {check['amplification']:.3g}× per step)")
             shape = self.chart.shape[1]
             p = len(self.free)
-            nd = {"impact_states": 4 * self.model.n, "ground_height": 2}.get(self.disturbances, len(self.channels))
+            nd = self.disturbance_count
             return Linearization(np.full((shape, shape), np.nan), np.full((shape, nd), np.nan),
                                  np.full((self.C_full.shape[0], shape), np.nan),
                                  np.full((p, shape, shape), np.nan), np.full((p, shape, nd), np.nan))
