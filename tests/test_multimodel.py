@@ -168,6 +168,7 @@ def test_matched_channels_and_rounds(planar_plant, study):
      "design_models[0].contact.time_constnt"),
     ("design_models:\n  - {name: a, model: mujoco}\n  - {name: a, model: mujoco}\n", "duplicate model name"),
     ("design_models:\n  - {name: a, model: soft}\n", "design_models[0].model"),
+    ("design_models:\n  - {name: a, model: rigid, contact: {foot_radius: 0.01}}\n", "design_models[0].contact"),
 ])
 def test_bad_design_models_exit_2_and_write_nothing(tmp_path, extra, key):
     from typer.testing import CliRunner
@@ -201,3 +202,57 @@ def test_design_exp_with_nonsmooth_steps_through_the_cli(tmp_path, orbit):
     rep = json.loads((out / "report.json").read_text())
     assert rep["status"] == "converged" and rep["final"]["spectral_radius"] < rep["settings"]["target_rho"]
     assert all(r["solver_status"].startswith("BFGS") for r in rep["iterations"])
+
+
+# -- the rigid map measured at the walk's scale -----------------------------------------------
+
+
+def test_rigid_design_model_measures_the_rigid_map(planar_plant, study, orbit, planar_design):
+    """The adaptive rigid simulator as a design model: at an FD step of 1e-4 its measured A is
+    the production map's (chart conventions, fixed point at x*); at the walk's scale (1e-2)
+    it is the map's secant, finite and contracting for a design with ρ 0.4."""
+    from bipedctl.sim.strides import ParallelStrides
+
+    xi = planar_design(0.4, 15).xi
+    lin = planar_plant(xi)
+    pool = ParallelStrides(study.model, orbit, study.layout, None, workers=1)
+    try:
+        small = MeasuredPlant(planar_plant, pool, step=1e-4, modes=None)
+        got = small(xi)
+        assert small.last.residual < 1e-6 and small.last.distance < 1e-5
+        np.testing.assert_allclose(got.A, lin.A, atol=1e-3 * np.abs(lin.A).max())  # RK4 grid vs adaptive
+        wide = MeasuredPlant(planar_plant, pool, step=1e-2, modes=None)(xi)
+        assert np.all(np.isfinite(wide.A)) and spectral_radius(wide.A) < 1
+        assert not np.allclose(wide.A, got.A, atol=1e-4 * np.abs(lin.A).max())  # the map bends at that scale
+    finally:
+        pool.close()
+
+
+def test_a_design_whose_start_is_not_finite_stops_with_a_reason(planar_plant, study):
+    falling = MeasuredPlant(planar_plant, lambda xi, xs: [None for _ in xs], modes=3)
+    res = design_exp(StackedPlant([planar_plant, falling], ["rigid", "fell"]), study.layout.xi0, max_iter=3)
+    assert res.status == "not_converged" and "not finite" in res.reason and not res.iterations
+
+
+def test_exp_design_follows_a_model_whose_size_changes():
+    """A stacked plant's measured models keep k or k + 1 dominant modes: a plant whose A grows
+    by a decoupled mode at some ξ still gets a step solver of its own size."""
+    base, sizes = MatrixPlant.random(5, 8, rho=1.3, seed=1), set()
+
+    class Growing:
+        free = base.free
+
+        def __call__(self, xi):
+            lin = base(xi)
+            if xi[0] < -0.1:  # the design path crosses it (ξ_0 ends at −0.54)
+                nd = lin.B.shape[1]
+                lin = type(lin)(block_diagonal([lin.A, np.zeros((1, 1))]), np.vstack([lin.B, np.zeros((1, nd))]),
+                                np.hstack([lin.C, np.zeros((lin.C.shape[0], 1))]),
+                                block_diagonal([lin.dA, np.zeros((lin.p, 1, 1))]),
+                                np.concatenate([lin.dB, np.zeros((lin.p, 1, nd))], axis=1))
+            sizes.add(lin.n)
+            return lin
+
+    res = design_exp(Growing(), np.zeros(8), w=1.0, max_iter=15, target_rho=0.9)
+    assert res.status == "converged", res.reason
+    assert sizes == {5, 6}

@@ -199,10 +199,24 @@ def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "re
     xi = np.array(xi0, dtype=float)
     d = np.ones(len(plant.free)) if scale is None else np.asarray(scale, dtype=float)
     lin = plant(xi)
-    solver = solver or ExpStepSolver(lin.n, lin.p, w=w, mode=mode, max_iter=step_iterations)
+    # one solver per model size: a stacked plant's measured models keep their dominant
+    # modes (poincare/measured.dominant_part), k or k + 1 of them as a complex pair splits
+    solvers: dict = {}
+
+    def solver_for(ln: Linearization) -> ExpStepSolver:
+        if solver is not None:
+            return solver
+        if (ln.n, ln.p) not in solvers:
+            solvers[ln.n, ln.p] = ExpStepSolver(ln.n, ln.p, w=w, mode=mode, max_iter=step_iterations)
+        return solvers[ln.n, ln.p]
+
     records = list(history or [])
     initial = Evaluation.of(lin)  # of the resumed point when resuming; fixed below
     status, reason = "not_converged", f"maximum iterations ({max_iter}) reached"
+    if not np.all(np.isfinite(lin.A)):  # a measured model whose strides fell at the start
+        return DesignResult("exp", status, "the model at the starting ξ is not finite (a measured model's "
+                            "robot fell or has no cycle there): start from a stabilizing design",
+                            initial, initial, xi, records, mode)
     if spectral_radius(lin.A) < target_rho:
         status, reason = "converged", "initial design already meets the target"
     w_now = records[-1].w if records and records[-1].w > 0 else w
@@ -220,7 +234,7 @@ def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "re
             return None
 
         # a retry (wk < w_now) also scales δ to the certificate, see ExpStepSolver.solve
-        trial = _trust_step(lambda wk, ln=scaled, w0=w_now: solver.solve(
+        trial = _trust_step(lambda wk, ln=scaled, w0=w_now: solver_for(ln).solve(
                                 ln, w=wk, scaled_regularization=wk < w0),
                             usable, plant, xi, d, lambda ln, r=rho0: spectral_radius(ln.A) < r, w_now,
                             certify)

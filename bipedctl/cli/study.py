@@ -95,7 +95,8 @@ class Study:
         from bipedctl.sim.strides import ParallelStrides
 
         spec = {"compliant": ContactSpec, "mujoco": MujocoContactSpec}
-        return [ParallelStrides(self.model, orbit, self.layout, spec[m.model].model_validate(m.contact))
+        return [ParallelStrides(self.model, orbit, self.layout,
+                                spec[m.model].model_validate(m.contact) if m.model in spec else None)
                 for m in self.spec.design_models]
 
     def design_plant(self, orbit: Orbit, kind: str = "exp"):

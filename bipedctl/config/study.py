@@ -61,12 +61,18 @@ class H2Design(Strict):
 
 
 class DesignModel(Strict):
-    """Another contact model the design must stabilize as well (DESIGN.md §3, "Robust design
-    across models"): its stride map, measured by finite differences around its own fixed
-    point, joins the rigid one in a stacked plant (one ξ, one margin for all models)."""
+    """Another model the design must stabilize as well (DESIGN.md §3, "Robust design across
+    models"): its stride map, measured by finite differences around its own fixed point,
+    joins the rigid one in a stacked plant (one ξ, one margin for all models).
+
+    ``model: rigid`` is the rigid closed loop itself, integrated adaptively and measured at
+    the scale ``fd_step``: the central-difference slope of the map over ±fd_step (the size
+    of the walk's disturbances) instead of its Jacobian at x* alone. Where the map bends
+    within that range (a near-graze of the swing foot, the friction cone at impact) the
+    two differ, and the design must contract both."""
 
     name: str = Field(pattern=r"^[A-Za-z0-9_.+-]+$")
-    model: Literal["mujoco", "compliant"]
+    model: Literal["mujoco", "compliant", "rigid"]
     contact: dict[str, float | str | list[float]] = {}  # overrides of the model's contact spec
     fd_step: float = Field(1e-2, gt=0, le=0.1)  # in the balanced chart: the walk's scale, above
     # the map's small jumps (MuJoCo starts a contact at a time step: FD steps of 1e-4 see them)
@@ -104,6 +110,10 @@ class StudySpec(Strict):
             if m.name in names:
                 errs.append((f"design_models[{i}].name", f"duplicate model name {m.name!r}"))
             names.add(m.name)
+            if m.model == "rigid":
+                if m.contact:
+                    errs.append((f"design_models[{i}].contact", "the rigid model has no contact parameters"))
+                continue
             errs += override_errors(m.model, m.contact, f"design_models[{i}].contact")
         return errs
 

@@ -223,6 +223,13 @@ class RigidSimulator:
         return SimulationResult(done, reason != "completed", reason, samples, dist, dv, ts, xs, stances,
                                 base_translations=bases)
 
+    def next_touchdown(self, x0: np.ndarray) -> np.ndarray | None:
+        """From x0 on S_{R→L}, the state at the next R→L touchdown (one stride of the return
+        map, integrated adaptively), or None if the robot fell: the interface of
+        bipedctl.sim.strides.ParallelStrides, as CompliantSimulator.next_touchdown."""
+        walk = self.run(np.asarray(x0, dtype=float), steps=2)
+        return None if walk.fell else walk.samples[1]
+
     def _base_world(self, s: str, y: np.ndarray, foot: np.ndarray) -> np.ndarray:
         n, m = self.model.n, self.model
         rows = [AXIS_INDEX[a] for a in m.spec.base.translation]

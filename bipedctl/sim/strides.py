@@ -1,7 +1,8 @@
-"""The stride map of a soft-contact simulator over a pool of processes: ξ, [x⁻] ↦ [the next
-touchdown state, or None where the robot fell]. The columns of a finite-difference Jacobian
-are independent strides, so they run in parallel; each process holds its own simulator and
-rebuilds it only when ξ changes."""
+"""The stride map of a simulator over a pool of processes: ξ, [x⁻] ↦ [the next touchdown
+state, or None where the robot fell]: MuJoCo, compliant ground, or the adaptive rigid
+simulator (``contact`` None; its map measured at the walk's scale, see DesignModel). The
+columns of a finite-difference Jacobian are independent strides, so they run in parallel;
+each process holds its own simulator and rebuilds it only when ξ changes."""
 
 from __future__ import annotations
 
@@ -18,7 +19,12 @@ _WORKER: dict = {}
 
 
 def _stride_function(model, orbit, layout, contact, xi):
-    """x ↦ next touchdown or None, for the contact spec's simulator at ξ."""
+    """x ↦ next touchdown or None, for the contact spec's simulator at ξ (None: rigid)."""
+    if contact is None:
+        from bipedctl.sim.rigid import RigidSimulator
+
+        # compiled: a measured Jacobian is 35 strides at one ξ (3D), worth the 6 s build
+        return RigidSimulator(model, orbit, layout, np.asarray(xi, dtype=float), compile=True).next_touchdown
     if isinstance(contact, MujocoContactSpec):
         from bipedctl.sim.mujoco_sim import Fell, MujocoSimulator, MujocoStrideMap
 
@@ -48,11 +54,11 @@ def _worker_strides(args) -> list[np.ndarray | None]:
 
 
 class ParallelStrides:
-    """ξ, [x] ↦ [P_j(x) or None (fell)] of the MuJoCo or compliant closed loop (by the type
-    of ``contact``) over ``workers`` processes."""
+    """ξ, [x] ↦ [P_j(x) or None (fell)] of the MuJoCo, compliant or (``contact`` None)
+    rigid closed loop, by the type of ``contact``, over ``workers`` processes."""
 
     def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout,
-                 contact: MujocoContactSpec | ContactSpec, workers: int = 2) -> None:
+                 contact: MujocoContactSpec | ContactSpec | None, workers: int = 2) -> None:
         if isinstance(contact, MujocoContactSpec):
             from bipedctl.sim.mujoco_sim import import_mujoco
 
