@@ -164,6 +164,7 @@ def test_matched_channels_and_rounds(planar_plant, study):
 @pytest.mark.parametrize("extra, key", [
     ("h2: {matched_channels: true}\n", "h2.matched_channels"),
     ("exp: {across_models: true}\n", "exp.across_models"),
+    ("h2: {across_models: true}\n", "h2.across_models"),
     ("design_models:\n  - {name: a, model: mujoco, contact: {time_constnt: 0.004}}\n",
      "design_models[0].contact.time_constnt"),
     ("design_models:\n  - {name: a, model: mujoco}\n  - {name: a, model: mujoco}\n", "duplicate model name"),
@@ -224,6 +225,16 @@ def test_rigid_design_model_measures_the_rigid_map(planar_plant, study, orbit, p
         wide = MeasuredPlant(planar_plant, pool, step=1e-2, modes=None)(xi)
         assert np.all(np.isfinite(wide.A)) and spectral_radius(wide.A) < 1
         assert not np.allclose(wide.A, got.A, atol=1e-4 * np.abs(lin.A).max())  # the map bends at that scale
+        # along the section's physical axes (orthonormal for ‖(δq, τ δq̇)‖, in S) the same
+        # Jacobian comes back, expressed in the balanced chart
+        tau, n = 0.3, study.model.n
+        V = planar_plant.physical_directions(tau)
+        w = np.concatenate([np.ones(n), np.full(n, tau)])[:, None]
+        np.testing.assert_allclose((w * V).T @ (w * V), np.eye(V.shape[1]), atol=1e-12)
+        U = planar_plant.balanced_chart()[0]
+        np.testing.assert_allclose(U @ (U.T @ V), V, atol=1e-12)
+        phys = MeasuredPlant(planar_plant, pool, step=1e-4, modes=None, directions=V)(xi)
+        np.testing.assert_allclose(phys.A, lin.A, atol=1e-3 * np.abs(lin.A).max())
     finally:
         pool.close()
 
@@ -256,3 +267,17 @@ def test_exp_design_follows_a_model_whose_size_changes():
     res = design_exp(Growing(), np.zeros(8), w=1.0, max_iter=15, target_rho=0.9)
     assert res.status == "converged", res.reason
     assert sizes == {5, 6}
+
+
+def test_h2_design_on_a_stack_lowers_the_sum_and_keeps_every_model_stable():
+    """h2.across_models: BFGS on the stacked plant's H2² (the models' sum) under ρ < max_rho,
+    which then holds for every model."""
+    from bipedctl.bmi.direct import design_direct
+
+    st = StackedPlant([MatrixPlant.random(6, 12, rho=0.6, seed=5), MatrixPlant.random(5, 12, rho=0.7, seed=6)],
+                      ["a", "b"])
+    res, cert = design_direct(st, np.zeros(12), "h2", max_iter=40, max_rho=0.8)
+    before, after = st.models(np.zeros(12)), st.models(res.xi)
+    total = [sum(h2_norm(m.A, m.B, m.C) ** 2 for m in ms) for ms in (before, after)]
+    assert total[1] < 0.9 * total[0] and cert["h2_squared"] == pytest.approx(total[1], rel=1e-9)
+    assert all(spectral_radius(m.A) < 0.8 for m in after)

@@ -271,7 +271,16 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
     if initial.spectral_radius >= 1:
         return DesignResult("h2", "not_converged", "the starting design is not exponentially "
                             f"stable (ρ = {initial.spectral_radius:.4f})", initial, initial, xi)
-    solver = solver or H2StepSolver(lin.n, lin.p, lin.B.shape[1], lin.C.shape[0], w=w, max_iter=step_iterations)
+    solvers: dict = {}
+
+    def solver_for(ln: Linearization) -> H2StepSolver:  # one per model size, as in design_exp
+        if solver is not None:
+            return solver
+        key = (ln.n, ln.p, ln.B.shape[1], ln.C.shape[0])
+        if key not in solvers:
+            solvers[key] = H2StepSolver(*key, w=w, max_iter=step_iterations)
+        return solvers[key]
+
     records = list(history or [])
     status, reason = "max_iterations", f"maximum iterations ({max_iter}) reached"
     w_now = records[-1].w if records and records[-1].w > 0 else w
@@ -297,7 +306,7 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
         def better(ln: Linearization, hb=h_before, cap=rho_cap) -> bool:
             return spectral_radius(ln.A) < cap and h2_norm(ln.A, ln.B, ln.C) < hb
 
-        trial = _trust_step(lambda wk, ln=scaled: solver.solve(ln, w=wk), usable, plant, xi, d,
+        trial = _trust_step(lambda wk, ln=scaled: solver_for(ln).solve(ln, w=wk), usable, plant, xi, d,
                             better, w_now, certify)
         if isinstance(trial, _NoStep):
             if trial.reason:

@@ -66,7 +66,8 @@ def contact_models(st: Study, orbit, plant) -> dict:
     pools, out = st.model_strides(orbit), {}
     try:
         for m, pool in zip(st.spec.design_models, pools, strict=True):
-            out[m.name] = {"model": m.model} | cycle_shift(plant, pool, st.layout.xi0, m.fd_step)
+            out[m.name] = {"model": m.model} | cycle_shift(plant, pool, st.layout.xi0, m.fd_step,
+                                                           st.fd_directions(m, plant))
     finally:
         for pool in pools:
             pool.close()

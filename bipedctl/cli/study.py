@@ -99,10 +99,20 @@ class Study:
                                 spec[m.model].model_validate(m.contact) if m.model in spec else None)
                 for m in self.spec.design_models]
 
+    def fd_directions(self, m, rigid: PoincarePlant) -> np.ndarray | None:
+        """The finite-difference axes of design model ``m``: for the rigid map at the walk's
+        scale, the section's physical axes (``fd_step`` in rad, rates over √(L/g)); for the
+        soft models, the balanced chart's (their steps were chosen against its scale)."""
+        from bipedctl.model.legs import RobotScale
+
+        if m.model != "rigid":
+            return None
+        return rigid.physical_directions(RobotScale.of(self.model.spec).time)
+
     def design_plant(self, orbit: Orbit, kind: str = "exp"):
-        """The plant the BMI designs on, and what to close afterwards: the rigid return map;
-        for exp, stacked with the measured stride maps of ``design_models`` (the study's
-        ``exp.across_models``); for H2 with ``h2.matched_channels``, the rigid map with the
+        """The plant the BMI designs on, and what to close afterwards: the rigid return map,
+        stacked with the measured stride maps of ``design_models`` when the stage's
+        ``across_models`` is set; for H2 with ``h2.matched_channels``, the rigid map with the
         models' touchdown mismatches as channels (re-measured between rounds)."""
         rigid = self.plant(orbit)
         if kind == "h2" and self.spec.h2.matched_channels:
@@ -110,14 +120,15 @@ class Study:
 
             n_s = rigid.balanced_chart()[0].shape[1]
             return MatchedChannels(rigid, np.zeros((n_s, 0))), self.model_strides(orbit)
-        if kind != "exp" or not self.spec.exp.across_models:
+        if not (self.spec.exp if kind == "exp" else self.spec.h2).across_models:
             return rigid, []
         from bipedctl.bmi.plants import StackedPlant
         from bipedctl.poincare.measured import MeasuredPlant
 
         rigid.balanced_chart()  # fixes the balanced chart every model shares
         pools = self.model_strides(orbit)
-        plants = [rigid] + [MeasuredPlant(rigid, pool, step=m.fd_step, modes=m.modes)
+        plants = [rigid] + [MeasuredPlant(rigid, pool, step=m.fd_step, modes=m.modes,
+                                          directions=self.fd_directions(m, rigid))
                             for m, pool in zip(self.spec.design_models, pools, strict=True)]
         return StackedPlant(plants, ["rigid", *(m.name for m in self.spec.design_models)]), pools
 

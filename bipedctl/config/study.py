@@ -52,6 +52,9 @@ class H2Design(Strict):
     rounds: PositiveInt = 2
     # "bmi": the iteration (29) of H2 steps; "bfgs": BFGS on ‖T_dc(ξ)‖²_H2 under ρ < max_rho
     method: Literal["bmi", "bfgs"] = "bmi"
+    # stack the design_models' measured stride maps as the exp stage does: the H2 norm is
+    # their sum, and max_rho holds for every model
+    across_models: bool = False
     # the H2 step's solver: the Cholesky NLP of (32)-(36), or its reduced form (µ the exact
     # Lyapunov H2² of the linearized model, BFGS on Δξ alone; bmi/nonsmooth.py ReducedH2Step)
     step: Literal["cholesky", "reduced"] = "cholesky"
@@ -66,8 +69,9 @@ class DesignModel(Strict):
     joins the rigid one in a stacked plant (one ξ, one margin for all models).
 
     ``model: rigid`` is the rigid closed loop itself, integrated adaptively and measured at
-    the scale ``fd_step``: the central-difference slope of the map over ±fd_step (the size
-    of the walk's disturbances) instead of its Jacobian at x* alone. Where the map bends
+    the scale ``fd_step``: the central-difference slope of the map over ±fd_step along the
+    section's physical axes (rad, and rad/s over the robot's time √(L/g); the size of the
+    walk's disturbances, whatever the starting design) instead of its Jacobian at x* alone. Where the map bends
     within that range (a near-graze of the swing foot, the friction cone at impact) the
     two differ, and the design must contract both."""
 
@@ -106,6 +110,10 @@ class StudySpec(Strict):
             errs.append(("h2.matched_channels", "needs design_models (the contact models to match)"))
         if self.exp.across_models and not self.design_models:
             errs.append(("exp.across_models", "needs design_models (the contact models to stack)"))
+        if self.h2.across_models and not self.design_models:
+            errs.append(("h2.across_models", "needs design_models (the contact models to stack)"))
+        if self.h2.across_models and self.h2.matched_channels:
+            errs.append(("h2.across_models", "either stack the models or match their mismatch, not both"))
         for i, m in enumerate(self.design_models):
             if m.name in names:
                 errs.append((f"design_models[{i}].name", f"duplicate model name {m.name!r}"))

@@ -52,6 +52,11 @@ class MeasuredPlant:
     rigid: PoincarePlant
     strides: Strides
     step: float = 1e-3  # finite-difference step in the balanced chart
+    # the finite differences' axes (full-state columns, one per coordinate of S); None: the
+    # balanced chart's, U diag(d), which the first design evaluated fixes (so the same step
+    # is another perturbation from another starting ξ); PoincarePlant.physical_directions
+    # makes ``step`` a size in radians (and rates over the robot's time) whatever the start
+    directions: np.ndarray | None = None
     modes: int | None = 6  # keep the dominant invariant subspace of A_j (None: all of A_j)
     newton: int = 6
     tol: float = 1e-6
@@ -66,15 +71,20 @@ class MeasuredPlant:
 
 
     def _jacobian(self, xi, x_ref, z, U, d):
-        """g(z) and ∂g/∂z by central differences; g(z) = D⁻¹Uᵀ P_v (P_j(x_ref + U D z) − x_ref)."""
+        """g(z) and ∂g/∂z by central differences along the axes V (``directions``, default
+        U D); g(z) = D⁻¹Uᵀ P_v (P_j(x_ref + U D z) − x_ref), and with S = D⁻¹Uᵀ P V the axes
+        in the chart, ∂g/∂z = [(g(x + hv_k) − g(x − hv_k)) / 2h]_k S⁻¹."""
         m = len(z)
-        E = self.step * np.eye(m)
-        pts = [z] + [z + e for e in E] + [z - e for e in E]
-        ys = self.strides(xi, [x_ref + U @ (d * p) for p in pts])
+        V = U * d[None, :] if self.directions is None else self.directions
+        x0 = x_ref + U @ (d * z)
+        pts = [x0] + [x0 + self.step * v for v in V.T] + [x0 - self.step * v for v in V.T]
+        ys = self.strides(xi, pts)
         if any(y is None for y in ys):
             return None, None
         g = [self.rigid.chart_coordinates(y - x_ref) for y in ys]
         J = np.column_stack([(g[1 + k] - g[1 + m + k]) / (2 * self.step) for k in range(m)])
+        if self.directions is not None:
+            J = np.linalg.solve(np.column_stack([self.rigid.chart_coordinates(v) for v in V.T]).T, J.T).T
         return g[0], J
 
     def __call__(self, xi: np.ndarray) -> Linearization:
@@ -175,7 +185,8 @@ def touchdown_mismatch(rigid: PoincarePlant, strides: Strides, xi: np.ndarray) -
     return rigid.chart_coordinates(y - rigid.stride(rigid.x_star, xi))
 
 
-def cycle_shift(rigid: PoincarePlant, strides: Strides, xi: np.ndarray, fd_step: float = 1e-2) -> dict:
+def cycle_shift(rigid: PoincarePlant, strides: Strides, xi: np.ndarray, fd_step: float = 1e-2,
+                directions: np.ndarray | None = None) -> dict:
     """How another contact model's cycle sits against the rigid orbit at ξ (balanced chart):
     the one-stride mismatch r_j from x*, the shift of the fixed point it predicts to first
     order, (I − A)⁻¹ r_j, and what the measured plant finds: the fixed point x*_j, its
@@ -189,7 +200,7 @@ def cycle_shift(rigid: PoincarePlant, strides: Strides, xi: np.ndarray, fd_step:
     if np.all(np.isfinite(r)) and spectral_radius(A) < 1:
         pred = np.linalg.solve(np.eye(len(A)) - A, r)
         out["predicted_shift"] = float(np.linalg.norm(pred))
-    mp = MeasuredPlant(rigid, strides, step=fd_step, modes=None)
+    mp = MeasuredPlant(rigid, strides, step=fd_step, modes=None, directions=directions)
     mp(xi)
     rep = mp.report(xi)
     out["measured"] = rep.__dict__

@@ -464,6 +464,15 @@ class PoincarePlant:
         weights = np.concatenate([np.ones(n), np.full(n, time_scale)])
         return np.linalg.qr((weights[:, None] * U) * d[None, :], mode="r")
 
+    def physical_directions(self, time_scale: float) -> np.ndarray:
+        """V (2n, dim S): a basis of the section, orthonormal for ‖(δq, time_scale·δq̇)‖ and
+        fixed by the orbit alone (not by ξ, unlike the balanced chart's d): the axes along
+        which an error of a given physical size is a step of that size."""
+        n = self.model.n
+        weights = np.concatenate([np.ones(n), np.full(n, time_scale)])
+        Q = np.linalg.qr(weights[:, None] * self.chart)[0]
+        return Q / weights[:, None]
+
     def in_section_chart(self, A: np.ndarray) -> np.ndarray:
         """A of a Linearization from ``__call__`` in the orthonormal chart of S (the state's
         own units, rad and rad/s): Uᵀ DP U = D A D⁻¹, undoing the balancing."""
