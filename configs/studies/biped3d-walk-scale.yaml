@@ -1,13 +1,14 @@
 # The soft-landing study designed at the walk's scale: the rigid stride map's Jacobian at x*
-# and its slope over ±0.03 (balanced chart of S; the size of the walk's disturbances),
-# measured by the adaptive rigid simulator, stacked (one ξ, one margin). Start from the
-# soft-landing exp design, where the slope is finite (at ξ⁰ the robot falls from x* ± 0.03):
+# stacked with its slope over ±0.01 along the section's physical axes (rad, and rad/s over
+# √(L/g) = 0.307 s: the size of the matrix's start perturbation), measured by the adaptive
+# rigid simulator (one ξ, one margin for both). Start from the soft-landing exp design, where
+# that slope is finite (at ξ⁰ the robot falls from x* ± 0.01):
 #   bipedctl design exp configs/studies/biped3d-soft-landing.yaml --out results/biped3d-soft-landing-exp
 #   bipedctl design exp configs/studies/biped3d-walk-scale.yaml \
 #       --controller results/biped3d-soft-landing-exp/controller.yaml --out results/biped3d-walk-scale-exp
-# The slope there is 0.771 at ρ 0.689 (the map bends most along the stance leg's pitch
-# rates); the design ends at 0.485 / 0.382 in 2 steps and walks 7 of the 13 quick-grid cells
-# at fall rate 0 against the soft-landing design's 3 (results/robustness-biped3d-walk-scale).
+# There the slope's ρ is 1.086 while the Jacobian's is 0.689 (the map bends within 0.01 rad):
+# the design takes one step, to 0.577 (rigid Jacobian 0.546), and walks near-rigid MuJoCo,
+# the 2 cm feet and saturation where the soft-landing design falls (robustness-biped3d-walk-scale).
 name: biped3d-walk-scale
 robot: ../robots/biped3d.yaml
 gait: ../gaits/biped3d-0.6-soft-landing.yaml
