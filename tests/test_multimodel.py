@@ -281,3 +281,22 @@ def test_h2_design_on_a_stack_lowers_the_sum_and_keeps_every_model_stable():
     total = [sum(h2_norm(m.A, m.B, m.C) ** 2 for m in ms) for ms in (before, after)]
     assert total[1] < 0.9 * total[0] and cert["h2_squared"] == pytest.approx(total[1], rel=1e-9)
     assert all(spectral_radius(m.A) < 0.8 for m in after)
+
+
+def test_a_stacked_design_from_a_falling_start_ends_with_its_reason(tmp_path):
+    """The planar ξ⁰ (ρ 15.7) falls from x* ± 0.05 rad: the walk-scale model is not finite
+    there, and the design says so (exit 1, no traceback) instead of failing in the step."""
+    from typer.testing import CliRunner
+
+    from bipedctl.cli.main import app
+    from bipedctl.config.loader import config_path
+
+    study = tmp_path / "study.yaml"
+    study.write_text(f"name: s\nrobot: {config_path('robots', 'biped2d')}\n"
+                     f"gait: {config_path('gaits', 'biped2d-0.6')}\n"
+                     f"controller: {config_path('controllers', 'biped2d')}\n"
+                     "exp: {across_models: true}\n"
+                     "design_models:\n  - {name: walk, model: rigid, fd_step: 0.05}\n")
+    res = CliRunner().invoke(app, ["design", "exp", str(study), "--out", str(tmp_path / "d")])
+    assert res.exit_code == 1 and "not finite" in res.output, res.output
+    assert "Traceback" not in res.output

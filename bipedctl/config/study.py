@@ -70,16 +70,16 @@ class DesignModel(Strict):
 
     ``model: rigid`` is the rigid closed loop itself, integrated adaptively and measured at
     the scale ``fd_step``: the central-difference slope of the map over ±fd_step along the
-    section's physical axes (rad, and rad/s over the robot's time √(L/g); the size of the
-    walk's disturbances, whatever the starting design) instead of its Jacobian at x* alone. Where the map bends
-    within that range (a near-graze of the swing foot, the friction cone at impact) the
-    two differ, and the design must contract both."""
+    section's physical axes (rad, and rad/s over the robot's time √(L/g): the size of the
+    walk's disturbances, whatever the starting design) instead of its Jacobian at x* alone.
+    Where the map bends within that range the two differ, and the design contracts both."""
 
     name: str = Field(pattern=r"^[A-Za-z0-9_.+-]+$")
     model: Literal["mujoco", "compliant", "rigid"]
     contact: dict[str, float | str | list[float]] = {}  # overrides of the model's contact spec
-    fd_step: float = Field(1e-2, gt=0, le=0.1)  # in the balanced chart: the walk's scale, above
-    # the map's small jumps (MuJoCo starts a contact at a time step: FD steps of 1e-4 see them)
+    fd_step: float = Field(1e-2, gt=0, le=0.1)  # in the balanced chart (rigid: in rad): the walk's
+    # scale, above the map's small jumps (MuJoCo starts a contact at a time step: FD steps of
+    # 1e-4 see them)
     modes: int | None = Field(6, ge=1)  # dominant modes of the model kept in the stacked BMI
 
 

@@ -51,7 +51,7 @@ class MeasuredPlant:
 
     rigid: PoincarePlant
     strides: Strides
-    step: float = 1e-3  # finite-difference step in the balanced chart
+    step: float = 1e-3  # finite-difference step in the balanced chart (or along ``directions``)
     # the finite differences' axes (full-state columns, one per coordinate of S); None: the
     # balanced chart's, U diag(d), which the first design evaluated fixes (so the same step
     # is another perturbation from another starting ξ); PoincarePlant.physical_directions
