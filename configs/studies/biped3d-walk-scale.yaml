@@ -15,6 +15,8 @@ gait: ../gaits/biped3d-0.6-soft-landing.yaml
 controller: ../controllers/biped3d.yaml
 orbit: ../orbits/biped3d-0.6-soft-landing.npz
 exp: {w: 5.0, max_iter: 20, target_rho: 0.6, across_models: true}
+# H2 across both models: BFGS reaches the ρ cap in 3 iterations (H2 20.9 → 17.0), then its
+# line search at the cap takes minutes per iteration (not yet a shipped design)
 h2: {w: 0.1, max_iter: 8, method: bfgs, max_rho: 0.75, across_models: true}
 design_models:
   - {name: rigid-walk-scale, model: rigid, fd_step: 0.01}
