@@ -181,6 +181,22 @@ def _next_w(w: float, scale: float, w_max: float) -> float:
     return min(2 * w, w_max) if scale == 1.0 else w * max(scale, 0.25)
 
 
+def _solver_per_size(given, build: Callable[[Linearization], object]) -> Callable[[Linearization], object]:
+    """ln ↦ the step solver for ln's shape: ``given`` if the caller passed one, else one built
+    per (n, p, nd, nc). A stacked plant's measured models keep their dominant modes
+    (poincare/measured.dominant_part), k or k + 1 of them as a complex pair splits."""
+    built: dict = {}
+
+    def solver_for(ln: Linearization):
+        if given is not None:
+            return given
+        key = (ln.n, ln.p, ln.B.shape[1], ln.C.shape[0])
+        if key not in built:
+            built[key] = build(ln)
+        return built[key]
+    return solver_for
+
+
 def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "relaxed",
                max_iter: int = 10, target_rho: float = 1.0, solver: ExpStepSolver | None = None,
                on_iteration: Callback | None = None, history: list[IterationRecord] | None = None,
@@ -199,17 +215,8 @@ def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "re
     xi = np.array(xi0, dtype=float)
     d = np.ones(len(plant.free)) if scale is None else np.asarray(scale, dtype=float)
     lin = plant(xi)
-    # one solver per model size: a stacked plant's measured models keep their dominant
-    # modes (poincare/measured.dominant_part), k or k + 1 of them as a complex pair splits
-    solvers: dict = {}
-
-    def solver_for(ln: Linearization) -> ExpStepSolver:
-        if solver is not None:
-            return solver
-        if (ln.n, ln.p) not in solvers:
-            solvers[ln.n, ln.p] = ExpStepSolver(ln.n, ln.p, w=w, mode=mode, max_iter=step_iterations)
-        return solvers[ln.n, ln.p]
-
+    solver_for = _solver_per_size(solver, lambda ln: ExpStepSolver(ln.n, ln.p, w=w, mode=mode,
+                                                                   max_iter=step_iterations))
     records = list(history or [])
     initial = Evaluation.of(lin)  # of the resumed point when resuming; fixed below
     status, reason = "not_converged", f"maximum iterations ({max_iter}) reached"
@@ -271,16 +278,8 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
     if initial.spectral_radius >= 1:
         return DesignResult("h2", "not_converged", "the starting design is not exponentially "
                             f"stable (ρ = {initial.spectral_radius:.4f})", initial, initial, xi)
-    solvers: dict = {}
-
-    def solver_for(ln: Linearization) -> H2StepSolver:  # one per model size, as in design_exp
-        if solver is not None:
-            return solver
-        key = (ln.n, ln.p, ln.B.shape[1], ln.C.shape[0])
-        if key not in solvers:
-            solvers[key] = H2StepSolver(*key, w=w, max_iter=step_iterations)
-        return solvers[key]
-
+    solver_for = _solver_per_size(solver, lambda ln: H2StepSolver(ln.n, ln.p, ln.B.shape[1], ln.C.shape[0],
+                                                                  w=w, max_iter=step_iterations))
     records = list(history or [])
     status, reason = "max_iterations", f"maximum iterations ({max_iter}) reached"
     w_now = records[-1].w if records and records[-1].w > 0 else w

@@ -460,18 +460,21 @@ class PoincarePlant:
         over the robot's own time √(L/g), so that "how big an error of A" means one thing
         for positions and rates (the R of M = QR, M = diag(1, time_scale) U D)."""
         U, d, _ = self.balanced_chart()
-        n = self.model.n
-        weights = np.concatenate([np.ones(n), np.full(n, time_scale)])
+        weights = self._state_weights(time_scale)
         return np.linalg.qr((weights[:, None] * U) * d[None, :], mode="r")
 
     def physical_directions(self, time_scale: float) -> np.ndarray:
         """V (2n, dim S): a basis of the section, orthonormal for ‖(δq, time_scale·δq̇)‖ and
         fixed by the orbit alone (not by ξ, unlike the balanced chart's d): the axes along
         which an error of a given physical size is a step of that size."""
-        n = self.model.n
-        weights = np.concatenate([np.ones(n), np.full(n, time_scale)])
+        weights = self._state_weights(time_scale)
         Q = np.linalg.qr(weights[:, None] * self.chart)[0]
         return Q / weights[:, None]
+
+    def _state_weights(self, time_scale: float) -> np.ndarray:
+        """The diagonal of ‖(δq, time_scale·δq̇)‖: 1 on positions, time_scale on rates."""
+        n = self.model.n
+        return np.concatenate([np.ones(n), np.full(n, time_scale)])
 
     def in_section_chart(self, A: np.ndarray) -> np.ndarray:
         """A of a Linearization from ``__call__`` in the orthonormal chart of S (the state's
