@@ -170,6 +170,7 @@ def test_matched_channels_and_rounds(planar_plant, study):
     ("design_models:\n  - {name: a, model: mujoco}\n  - {name: a, model: mujoco}\n", "duplicate model name"),
     ("design_models:\n  - {name: a, model: soft}\n", "design_models[0].model"),
     ("design_models:\n  - {name: a, model: rigid, contact: {foot_radius: 0.01}}\n", "design_models[0].contact"),
+    ("design_models:\n  - {name: a, model: mujoco, fd_axes: chart}\n", "design_models[0].fd_axes"),
 ])
 def test_bad_design_models_exit_2_and_write_nothing(tmp_path, extra, key):
     from typer.testing import CliRunner
@@ -237,6 +238,23 @@ def test_rigid_design_model_measures_the_rigid_map(planar_plant, study, orbit, p
         np.testing.assert_allclose(phys.A, lin.A, atol=1e-3 * np.abs(lin.A).max())
     finally:
         pool.close()
+
+
+@pytest.mark.parametrize("model, axes, physical", [
+    ("rigid", None, True), ("compliant", None, False), ("mujoco", "physical", True), ("rigid", "balanced", False),
+])
+def test_design_models_measure_along_their_fd_axes(planar_plant, study, model, axes, physical):
+    """Physical axes by default for the rigid map at the walk's scale, the balanced chart
+    (None) for the soft models; ``fd_axes`` chooses either for any model."""
+    from bipedctl.config.study import DesignModel
+    from bipedctl.model.legs import RobotScale
+
+    m = DesignModel(name="m", model=model, fd_axes=axes)
+    got = study.fd_directions(m, planar_plant)
+    if not physical:
+        assert got is None
+    else:
+        np.testing.assert_array_equal(got, planar_plant.physical_directions(RobotScale.of(study.model.spec).time))
 
 
 def test_a_design_whose_start_is_not_finite_stops_with_a_reason(planar_plant, study):

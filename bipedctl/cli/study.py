@@ -100,12 +100,13 @@ class Study:
                 for m in self.spec.design_models]
 
     def fd_directions(self, m, rigid: PoincarePlant) -> np.ndarray | None:
-        """The finite-difference axes of design model ``m``: for the rigid map at the walk's
-        scale, the section's physical axes (``fd_step`` in rad, rates over √(L/g)); for the
-        soft models, the balanced chart's (their steps were chosen against its scale)."""
+        """The finite-difference axes of design model ``m`` (its ``fd_axes``): the section's
+        physical axes (``fd_step`` in rad, rates over √(L/g); the rigid map's default) or the
+        balanced chart's (None; the soft models' default: their steps were chosen against
+        its scale)."""
         from bipedctl.model.legs import RobotScale
 
-        if m.model != "rigid":
+        if (m.fd_axes or ("physical" if m.model == "rigid" else "balanced")) == "balanced":
             return None
         return rigid.physical_directions(RobotScale.of(self.model.spec).time)
 

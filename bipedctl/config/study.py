@@ -77,10 +77,13 @@ class DesignModel(Strict):
     name: str = Field(pattern=r"^[A-Za-z0-9_.+-]+$")
     model: Literal["mujoco", "compliant", "rigid"]
     contact: dict[str, float | str | list[float]] = {}  # overrides of the model's contact spec
-    fd_step: float = Field(1e-2, gt=0, le=0.1)  # in the balanced chart (rigid: in rad): the walk's
+    fd_step: float = Field(1e-2, gt=0, le=0.1)  # along fd_axes (physical: in rad): the walk's
     # scale, above the map's small jumps (MuJoCo starts a contact at a time step: FD steps of
     # 1e-4 see them)
     modes: int | None = Field(6, ge=1)  # dominant modes of the model kept in the stacked BMI
+    # the FD axes: the section's physical ones (fd_step in rad, rates over √(L/g)) or the
+    # rigid plant's balanced chart; default physical for rigid, balanced for the soft models
+    fd_axes: Literal["physical", "balanced"] | None = None
 
 
 class StudySpec(Strict):
