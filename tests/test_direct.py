@@ -95,6 +95,22 @@ def test_h2_design_keeps_the_stability_cap_and_reaches_a_stationary_point():
         assert np.linalg.norm(g) < 1e-4 * j
 
 
+@pytest.mark.parametrize("seed", [0, 1])
+def test_h2_barrier_keeps_the_minimum_inside_the_cap_with_fewer_evaluations(seed):
+    """Where the cap binds, BFGS on the hard cap stops on it after a few iterations (each
+    line search bisecting against the wall); with the log barrier it ends strictly inside,
+    at a lower H2, in fewer plant evaluations."""
+    p = MatrixPlant.random(6, 10, rho=0.7, seed=seed)
+    hard, c_hard = design_direct(p, np.zeros(10), "h2", max_rho=0.72, max_iter=200)
+    soft, c_soft = design_direct(p, np.zeros(10), "h2", max_rho=0.72, max_iter=200, barrier=1e-3)
+    assert hard.final.spectral_radius == pytest.approx(0.72, abs=1e-6)  # on the wall
+    assert soft.final.spectral_radius < 0.71 and soft.final.h2_norm < hard.final.h2_norm
+    assert c_soft["plant_evaluations"] < c_hard["plant_evaluations"]
+    lin = p(soft.xi)  # the report's µ is the true H2², not the barrier objective
+    assert soft.iterations[-1].mu == pytest.approx(h2_norm(lin.A, lin.B, lin.C) ** 2, rel=1e-9)
+    assert c_soft["h2_squared"] == pytest.approx(soft.final.h2_norm**2, rel=1e-9)
+
+
 def test_h2_design_refuses_an_unstable_start():
     p = MatrixPlant.random(5, 6, rho=1.3, seed=0)
     res, _ = design_direct(p, np.zeros(6), "h2")

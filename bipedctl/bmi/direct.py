@@ -160,12 +160,17 @@ class _Counter:
 
 def design_direct(plant: Plant, xi0: np.ndarray, kind: str, *, max_iter: int = 200,
                   target_rho: float | None = None, max_rho: float = 1.0, scale: np.ndarray | None = None,
-                  chart: np.ndarray | None = None, on_iteration: Callback | None = None) -> tuple[DesignResult, dict]:
+                  chart: np.ndarray | None = None, barrier: float = 0.0,
+                  on_iteration: Callback | None = None) -> tuple[DesignResult, dict]:
     """BFGS on ρ(A(ξ)) (``kind`` "exp", stopping below ``target_rho`` if given), on
     ‖T_dc(ξ)‖²_H2 subject to ρ(A(ξ)) < max(max_rho, ρ of the start) ("h2", which needs a
     stable start), or on 1/r(T A(ξ) T⁻¹), r the stability radius ("robust": the largest
     unstructured error of A, measured in the chart T, that the design survives; T =
     ``chart``, default I). ``scale`` sets the units z = ξ_free / scale, as in :func:`design_exp`.
+    ``barrier`` > 0 adds −barrier·H2²(ξ⁰)·log(1 − ρ/cap) to the H2 objective: its minimum then
+    lies inside the cap, where the line search meets the Wolfe conditions, instead of on
+    the cap, where it bisects against the infinite wall (dozens of plant evaluations per
+    iteration; minutes each for a measured model).
     Returns the result (the report's schema: one record per BFGS iteration) and the
     certificate with the number of plant evaluations."""
     t_start = time.perf_counter()
@@ -212,7 +217,11 @@ def design_direct(plant: Plant, xi0: np.ndarray, kind: str, *, max_iter: int = 2
             if not np.all(np.isfinite(lin.A)) or spectral_radius(lin.A) >= cap:
                 return float("inf"), np.zeros(len(z))
             j, g = h2_squared_gradient(lin)
+            if barrier:
+                r, gr = radius_gradient(lin.A, lin.dA)
+                j, g = j - weight * np.log1p(-r / cap), g + weight * gr / (cap - r)
             return j, g * d
+        weight = barrier * initial.h2_norm**2
         stop = None
     else:
         raise ValueError(f"unknown design kind {kind!r}")
@@ -224,7 +233,7 @@ def design_direct(plant: Plant, xi0: np.ndarray, kind: str, *, max_iter: int = 2
         lin = evals(xi_of(z))
         ev = Evaluation.of(lin)
         now = time.perf_counter()
-        mu = fz if kind == "h2" else 1 - ev.spectral_radius**2
+        mu = ev.h2_norm**2 if kind == "h2" else 1 - ev.spectral_radius**2
         rec = IterationRecord(it, ev.spectral_radius, ev.eigenvalues, ev.h2_norm, step, mu, float(z @ z),
                               ev.spectral_radius, fz, "BFGS", 1, now - clock[0], now - clock[0])
         clock[0] = now

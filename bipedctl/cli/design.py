@@ -124,13 +124,13 @@ def _direct_h2(st: Study, plant, pools: list, xi0: np.ndarray, cfg, scale: np.nd
     re-measuring the touchdown mismatches before each. Returns (result, certificate, rounds)."""
     if not isinstance(plant, MatchedChannels):
         res, cert = design_direct(plant, xi0, "h2", max_iter=cfg.bfgs_iterations, max_rho=cfg.max_rho,
-                                  scale=scale, on_iteration=on_iteration)
+                                  scale=scale, barrier=cfg.barrier, on_iteration=on_iteration)
         return res, cert, None
     update, rounds, xi = _mismatch_updater(st, plant, pools, cfg.mismatch_weight), [], xi0
     for _ in range(cfg.rounds):  # the records reach the report through on_iteration
         rounds.append(update(xi))
         res, cert = design_direct(plant, xi, "h2", max_iter=cfg.bfgs_iterations, max_rho=cfg.max_rho,
-                                  scale=scale, on_iteration=on_iteration)
+                                  scale=scale, barrier=cfg.barrier, on_iteration=on_iteration)
         xi = res.xi
     rounds.append(update(xi))
     return res, cert, rounds

@@ -24,6 +24,9 @@ class ExpDesign(Strict):
     across_models: bool = False  # stack the design_models' measured stride maps (one ξ, one margin)
     # "bmi": the iteration (29) of BMI steps; "bfgs": BFGS on ρ(A(ξ)) itself (bmi/direct.py)
     method: Literal["bmi", "bfgs"] = "bmi"
+    # bfgs: weight of a log barrier on ρ < max_rho, in units of the start's H2² (0: the hard
+    # cap; the optimum then sits on the cap, where each line search bisects against it)
+    barrier: float = Field(0.0, ge=0)
     bfgs_iterations: PositiveInt = 300
     # the design's figure: ρ(A(ξ)) alone, or then, from the stable design either method
     # reached, BFGS on 1/r with r the stability radius of A in the state chart
