@@ -171,7 +171,7 @@ def test_matched_channels_and_rounds(planar_plant, study):
     ("design_models:\n  - {name: a, model: soft}\n", "design_models[0].model"),
     ("design_models:\n  - {name: a, model: rigid, contact: {foot_radius: 0.01}}\n", "design_models[0].contact"),
     ("design_models:\n  - {name: a, model: mujoco, fd_axes: chart}\n", "design_models[0].fd_axes"),
-    ("h2: {barrier: -1.0}\n", "h2.barrier"),
+    ("h2: {barrier: -1.0}\n", "h2.barrier: Input should be greater than or equal to 0"),
 ])
 def test_bad_design_models_exit_2_and_write_nothing(tmp_path, extra, key):
     from typer.testing import CliRunner

@@ -24,9 +24,6 @@ class ExpDesign(Strict):
     across_models: bool = False  # stack the design_models' measured stride maps (one ξ, one margin)
     # "bmi": the iteration (29) of BMI steps; "bfgs": BFGS on ρ(A(ξ)) itself (bmi/direct.py)
     method: Literal["bmi", "bfgs"] = "bmi"
-    # bfgs: weight of a log barrier on ρ < max_rho, in units of the start's H2² (0: the hard
-    # cap; the optimum then sits on the cap, where each line search bisects against it)
-    barrier: float = Field(0.0, ge=0)
     bfgs_iterations: PositiveInt = 300
     # the design's figure: ρ(A(ξ)) alone, or then, from the stable design either method
     # reached, BFGS on 1/r with r the stability radius of A in the state chart
@@ -64,6 +61,9 @@ class H2Design(Strict):
     step_iterations: PositiveInt = 300  # Ipopt's cap per Cholesky step (see ExpDesign.step_iterations)
     w_growth: float = Field(1.0, ge=1.0)  # see ExpDesign.w_growth
     bfgs_iterations: PositiveInt = 300
+    # bfgs: weight of a log barrier on ρ < max_rho, in units of the start's H2² (0: the hard
+    # cap; the optimum then sits on the cap, where each line search bisects against it)
+    barrier: float = Field(0.0, ge=0)
 
 
 class DesignModel(Strict):
