@@ -79,13 +79,14 @@ def h2_runs(plant, xi_stable, scale=None, bmi_iter: int = 8, bfgs_iter: int = 30
     lin = plant(xi_stable)
     h0 = h2_norm(lin.A, lin.B, lin.C)
     out = {"start_h2": h0, "start_rho": spectral_radius(lin.A)}
-    for name in ("bmi", "bfgs"):
+    for name in ("bmi", "bfgs", "bfgs_barrier"):  # barrier: h2.barrier = 1e-3 (a log barrier on ρ < 0.9)
         c = Counted(plant)
         t0 = time.perf_counter()
         if name == "bmi":
             res = design_h2(c, xi_stable, w=0.1, max_iter=bmi_iter, max_rho=0.9, scale=scale)
         else:
-            res, _ = design_direct(c, xi_stable, "h2", max_rho=0.9, max_iter=bfgs_iter, scale=scale)
+            res, _ = design_direct(c, xi_stable, "h2", max_rho=0.9, max_iter=bfgs_iter, scale=scale,
+                                   barrier=1e-3 if name == "bfgs_barrier" else 0.0)
         out[name] = {"h2": res.final.h2_norm, "reduction": 1 - res.final.h2_norm / h0,
                      "rho": res.final.spectral_radius, "seconds": round(time.perf_counter() - t0, 2),
                      "evaluations": len(c.trace)}
@@ -106,7 +107,9 @@ def matrices() -> list[dict]:
             print(f"n {n:2d} p {p:3d} #{seed}: to 0.65 BMI {e['bmi']['to_0.65']} BFGS {e['bfgs']['to_0.65']}; "
                   f"min ρ BFGS {e['bfgs_minimum']['rho']:.3f} (BMI stopped at {e['bmi']['final_rho']:.3f}); "
                   f"H2 −{100 * h['bmi']['reduction']:.0f}% BMI ({h['bmi']['seconds']} s) vs "
-                  f"−{100 * h['bfgs']['reduction']:.0f}% BFGS ({h['bfgs']['seconds']} s)", flush=True)
+                  f"−{100 * h['bfgs']['reduction']:.0f}% BFGS ({h['bfgs']['seconds']} s), "
+                  f"−{100 * h['bfgs_barrier']['reduction']:.0f}% with the barrier ({h['bfgs_barrier']['seconds']} s)",
+                  flush=True)
     return rows
 
 
@@ -127,7 +130,9 @@ def robot_3d() -> dict:
     h2 = h2_runs(plant, shipped.layout.xi0, scale)
     print(f"3D H2 from the shipped exp design ({h2['start_h2']:.3f}): BMI −{100 * h2['bmi']['reduction']:.0f}% "
           f"in {h2['bmi']['seconds']} s (ρ {h2['bmi']['rho']:.3f}), BFGS −{100 * h2['bfgs']['reduction']:.0f}% "
-          f"in {h2['bfgs']['seconds']} s (ρ {h2['bfgs']['rho']:.3f})", flush=True)
+          f"in {h2['bfgs']['seconds']} s (ρ {h2['bfgs']['rho']:.3f}), with the barrier "
+          f"−{100 * h2['bfgs_barrier']['reduction']:.0f}% in {h2['bfgs_barrier']['seconds']} s "
+          f"(ρ {h2['bfgs_barrier']['rho']:.3f})", flush=True)
     return {"exp": exp, "h2": h2}
 
 
