@@ -119,3 +119,72 @@ def _at_phase(plant, stance, xi, start, j):
         m_mu, _, fn, _ = margin_gradients(np.array(_force_jacobians(plant, stance)(xs[kk], acc)[0]).ravel(), FRICTION)
         vals.append(np.array([m_mu, fn]))
     return (1 - a) * vals[0] + a * vals[1]
+
+
+# -- the disturbance the walk tolerates (first order) ------------------------------------------
+
+
+def _worst_row(plant, xi, tol, every=2):
+    from bipedctl.poincare.margins import _stride_rows
+
+    return next((c, D) for stance, name, t, c, D in _stride_rows(plant, xi, FRICTION, every)
+                if (stance, name, t) == (tol.stance, tol.margin, tol.time))
+
+
+def test_disturbance_tolerance_is_the_stationary_spread_of_the_worst_margin(planar_plant, planar_design, rng):
+    """σ* = 1 / std(δm/m) per unit σ: against the sample spread of the linear stride recursion
+    s⁺ = A s + B d, δm/m = c (U D s) + D d, over white d (D d uses the stride's own d, which
+    the state it starts from has not seen yet)."""
+    from bipedctl.poincare.margins import disturbance_tolerance
+
+    xi = planar_design(0.4, 15).xi
+    tol = disturbance_tolerance(planar_plant, xi, FRICTION)
+    assert tol is not None and tol.sigma > 0
+    lin = planar_plant(xi)
+    U, d, _ = planar_plant.balanced_chart()
+    c, D = _worst_row(planar_plant, xi, tol)
+    c_s = c @ (U * d[None, :])
+    s, used = np.zeros(lin.A.shape[0]), []
+    for k in range(40_000):
+        dk = rng.normal(size=lin.B.shape[1])
+        if k >= 200:
+            used.append(c_s @ s + D @ dk)
+        s = lin.A @ s + lin.B @ dk
+    assert np.std(used) == pytest.approx(1 / tol.sigma, rel=0.03)
+    assert tol.direct == pytest.approx(np.linalg.norm(D), rel=1e-12)
+
+
+def test_the_direct_part_matches_the_nonlinear_step(planar_plant, planar_design, rng):
+    """The right stance's direct row D (δm/m per post-impact velocity error, at a node's
+    phase) against central differences of the nonlinear production steps from the orbit's
+    right-stance start with d added to its velocities."""
+    from bipedctl.poincare.margins import _stride_rows
+
+    xi, every = planar_design(0.4, 15).xi, 8
+    rows = [(t, name, D) for stance, name, t, _, D in _stride_rows(planar_plant, xi, FRICTION, every)
+            if stance == "R"]
+    h = planar_plant.phases["R"].phase.h
+    start = planar_plant.phases["R"].phase.nodes[:, 0]
+    i = int(rng.integers(1, len(rows) // 2 - 1))
+    j = int(round(rows[2 * i][0] / h))
+    dv = rng.normal(size=len(planar_plant.channels))
+    eps = 1e-6
+
+    def at(sign):
+        x = start.copy()
+        x[planar_plant.channels] += sign * eps * dv
+        return _at_phase(planar_plant, "R", xi, x, j)
+
+    m0 = at(0.0)
+    fd = (at(1.0) - at(-1.0)) / (2 * eps) / m0
+    got = np.array([rows[2 * i][2] @ dv, rows[2 * i + 1][2] @ dv])
+    np.testing.assert_allclose(got, fd, rtol=1e-2, atol=1e-6 * np.abs(fd).max())
+
+
+def test_no_tolerance_without_a_stationary_walk(planar_plant, study):
+    """At ξ⁰ (ρ > 1) there is no stationary covariance, so no figure."""
+    from bipedctl.bmi import spectral_radius
+    from bipedctl.poincare.margins import disturbance_tolerance
+
+    assert spectral_radius(planar_plant(study.layout.xi0).A) > 1
+    assert disturbance_tolerance(planar_plant, study.layout.xi0, FRICTION) is None

@@ -84,6 +84,9 @@ def test_design_exp_then_h2_through_the_cli(cache, tmp_path, orbit):
     assert [m["stance"] for m in margins] == ["R", "L"]
     for m in margins:
         assert all(v > 0 if not k.endswith("_time") else 0 <= v < orbit.T for k, v in m.items() if k != "stance")
+    tol = an_rep["disturbance_tolerance"]  # the d[k] std at which the worst margin's std equals it
+    assert tol["sigma"] > 0 and tol["stance"] in ("R", "L") and 0 <= tol["time"] < orbit.T
+    assert tol["sigma"] == pytest.approx(1 / np.hypot(tol["propagated"], tol["direct"]), rel=1e-12)
     ctrl = yaml.safe_load((exp_dir / "controller.yaml").read_text())
     assert set(ctrl["subsystems"]) == {"human", "prosthesis"}
 

@@ -16,7 +16,7 @@ from bipedctl.bmi.linear import peak_gain, spectral_radius
 from bipedctl.cli.common import console, handles_bad_input, write_json, write_page
 from bipedctl.cli.study import Study
 from bipedctl.gait import load_gait
-from bipedctl.poincare.margins import within_step_margins
+from bipedctl.poincare.margins import disturbance_tolerance, within_step_margins
 from bipedctl.report.meta import provenance
 from bipedctl.report.plots import eigenvalue_plot
 
@@ -90,7 +90,9 @@ def analyze(study: StudyArg = None,
     ev = Evaluation.of(lin)
     gain, k_gain = peak_gain(plant.in_section_chart(lin.A))
     gap = map_simulator_gap(st, orbit, plant, lin)
-    margins = within_step_margins(plant, st.layout.xi0, load_gait(st.paths["gait"]).friction)
+    friction = load_gait(st.paths["gait"]).friction
+    margins = within_step_margins(plant, st.layout.xi0, friction)
+    tolerance = disturbance_tolerance(plant, st.layout.xi0, friction)
     contact = contact_models(st, orbit, plant)
     fragile = fragility(plant, st.layout.xi0, scale=st.layout.parameter_scale[plant.free])
     console.print(eigen_table(f"{st.spec.name}: dominant eigenvalues of A(ξ)", ev))
@@ -113,6 +115,11 @@ def analyze(study: StudyArg = None,
                       f"or a post-impact state error of {m.friction_closing_state:.3g} "
                       f"({m.friction_closing_state_time:.3f} s); the foot unloads at {m.normal_closing:.3g} rad/s "
                       f"or {m.normal_closing_state:.3g}")
+    if tolerance is not None:
+        console.print(f"impact-velocity disturbances d[k] ~ N(0, σ²) per stride: to first order the worst margin's "
+                      f"standard deviation equals the margin at σ = {tolerance.sigma:.3g} rad/s ({tolerance.stance} "
+                      f"stance, {tolerance.margin}, {tolerance.time:.3f} s into the step); a 100-step walk reaches "
+                      f"it at about σ/2.5 = {tolerance.sigma / 2.5:.2g}", highlight=False)
     if fragile.measured:
         console.print(f"fragility: ξ moved by {100 * fragile.relative_step:g}% (ε = {fragile.step:.3g}) along the "
                       f"first-order worst directions of {len(fragile.measured)} eigenvalues gives ρ "
@@ -133,6 +140,7 @@ def analyze(study: StudyArg = None,
         "peak_gain": {"value": gain, "stride": k_gain, "chart": "orthonormal basis of S, state units"},
         "dimension": lin.A.shape[0], "free_parameters": int(lin.p), "map_simulator_gap": gap,
         "within_step_margins": [m.as_dict() for m in margins],
+        "disturbance_tolerance": tolerance.as_dict() if tolerance is not None else None,
         "contact_models": contact or None,
         "fragility": fragile.as_dict(),
         "grid": plant.grid_check(st.layout.xi0) | {"refined": orbit.metrics.get("refined", 1),

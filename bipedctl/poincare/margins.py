@@ -25,7 +25,9 @@ from dataclasses import asdict, dataclass
 
 import casadi as cs
 import numpy as np
+from scipy.linalg import solve_discrete_lyapunov
 
+from bipedctl.bmi.linear import spectral_radius
 from bipedctl.poincare.stride import PoincarePlant
 
 
@@ -118,23 +120,75 @@ def within_step_margins(plant: PoincarePlant, xi: np.ndarray, friction: float, e
     return out
 
 
-def margin_output(plant: PoincarePlant, xi: np.ndarray, friction: float, every: int = 8) -> np.ndarray:
-    """C (rows × 2n) of the H2 output "contact_margins": every margin's relative change
-    δm/m at every ``every``-th node of both phases of the stride after the section state x
-    (left stance from Δ_RL(x), right stance from Δ_LR(φ_L(Δ_RL(x)))), to first order. With
-    it ‖T_dc‖²_H2 is the summed variance of the margins' relative use under white d[k].
-
-    The right stance also sees d[k] directly (a feedthrough D = ∂m/∂x⁺ B₀, constant up to
-    how the rows move with ξ), which is left out. The rows are taken at ξ and kept: across
-    the 3D soft-landing designs the closing errors they give differ by up to 2× (0.021–0.050)."""
+def _stride_rows(plant: PoincarePlant, xi: np.ndarray, friction: float, every: int):
+    """Per margin node of the stride after the section state x (left stance from Δ_RL(x),
+    right stance from Δ_LR(φ_L(Δ_RL(x))), to first order): (stance, "friction" or "normal
+    force", t, the row of δm/m in x (2n), the row of δm/m in the post-impact velocity error d
+    of the right stance's start: the channels of d[k], zero in the left stance)."""
     free = plant.free
     phase_of = np.array([plant.layout.entry(int(k)).phase for k in free])
     _, J_RL = plant.impact("R", plant.x_star)
     DL, _ = plant.phases["L"].jacobian(xi, free[phase_of == "L"])
     _, J_LR = plant.impact("L", plant.phases["L"].end)
     into = {"L": J_RL, "R": J_LR @ DL @ J_RL}
-    rows = []
+    B0 = np.eye(2 * plant.model.n)[:, plant.channels]
     for stance in ("L", "R"):
-        for _, m_mu, r_mu, fn, r_n in _margin_rows(plant, stance, xi, friction, every):
-            rows += [r_mu @ into[stance] / m_mu, r_n @ into[stance] / fn]
-    return np.array(rows)
+        direct = B0 if stance == "R" else np.zeros_like(B0)
+        for t, m_mu, r_mu, fn, r_n in _margin_rows(plant, stance, xi, friction, every):
+            for name, m, r in (("friction", m_mu, r_mu), ("normal force", fn, r_n)):
+                yield stance, name, t, r @ into[stance] / m, r @ direct / m
+
+
+def margin_output(plant: PoincarePlant, xi: np.ndarray, friction: float, every: int = 8) -> np.ndarray:
+    """C (rows × 2n) of the H2 output "contact_margins": every margin's relative change
+    δm/m at every ``every``-th node of both phases of the stride after the section state x
+    (:func:`_stride_rows`), to first order. With it ‖T_dc‖²_H2 is the summed variance of the
+    margins' relative use under white d[k].
+
+    The right stance also sees d[k] directly (a feedthrough D = ∂m/∂x⁺ B₀, constant up to
+    how the rows move with ξ), which is left out. The rows are taken at ξ and kept: across
+    the 3D soft-landing designs the closing errors they give differ by up to 2× (0.021–0.050)."""
+    return np.array([row for *_, row, _ in _stride_rows(plant, xi, friction, every)])
+
+
+@dataclass
+class DisturbanceTolerance:
+    """The impact-velocity disturbance the walk tolerates, to first order.
+
+    Under white d[k] ~ N(0, σ² I) on the post-impact velocities (Problem 2's channels, once
+    per stride), the section state settles at covariance σ² Σ, Σ − AΣAᵀ = BBᵀ, and each
+    within-step margin m moves by δm/m = c x + D d (:func:`_stride_rows`), with variance
+    σ² (c Σ cᵀ + ‖D‖²). ``sigma`` is the σ at which the worst margin's standard deviation
+    equals the margin itself. A walk of N strides leaves the margin at about σ/2.5 for N = 100
+    (the largest of 100 normal draws is about 2.5 standard deviations). On the 3D
+    soft-landing walk-scale exp design: 3.4e-3 rad/s, the right stance's friction cone right
+    after impact; its rigid walks fall at 2e-3 in 1 of 10 and at 3e-3 in 8 of 10."""
+
+    sigma: float  # [rad/s]: the std of d[k] at which the worst margin's std equals the margin
+    stance: str
+    margin: str  # "friction" (µ F_n − ‖F_t‖) or "normal force"
+    time: float  # into the phase [s]
+    propagated: float  # std of δm/m per unit σ through the section state, √(c Σ cᵀ)
+    direct: float  # the part of d entering the phase directly, ‖D‖ (right stance only)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def disturbance_tolerance(plant: PoincarePlant, xi: np.ndarray, friction: float,
+                          every: int = 2) -> DisturbanceTolerance | None:
+    """:class:`DisturbanceTolerance` at ξ; None when A(ξ) is not Schur stable (no stationary
+    covariance) or the study's disturbances are not the post-impact velocities."""
+    if plant.disturbances != "velocities":
+        return None
+    lin = plant(xi)
+    if not np.all(np.isfinite(lin.A)) or spectral_radius(lin.A) >= 1:
+        return None
+    U, d, _ = plant.balanced_chart()
+    to_state = U * d[None, :]  # x − x* = U D s
+    sigma_x = to_state @ solve_discrete_lyapunov(lin.A, lin.B @ lin.B.T) @ to_state.T
+    worst = max(((float(np.sqrt(c @ sigma_x @ c)), float(np.linalg.norm(D)), stance, name, t)
+                 for stance, name, t, c, D in _stride_rows(plant, xi, friction, every)),
+                key=lambda w: w[0] ** 2 + w[1] ** 2)
+    propagated, direct, stance, name, t = worst
+    return DisturbanceTolerance(float(1.0 / np.hypot(propagated, direct)), stance, name, float(t), propagated, direct)
