@@ -104,6 +104,13 @@ def test_default_grid_is_the_issues():
     assert models.count("compliant") == 7 and models.count("mujoco") == 6
 
 
+@pytest.mark.parametrize("name", ["default", "fast", "disturbance-sweep"])
+def test_shipped_grids_load(name):
+    """Every grid shipped in configs/robustness is valid, its cells named uniquely."""
+    g = load_grid(config_path("robustness", name))
+    assert g.cells and len({c.name for c in g.cells}) == len(g.cells)
+
+
 @pytest.mark.parametrize("text, key", [
     ("cells: []\n", "cells"),
     ("cells:\n  - {name: a, model: soft}\n", "cells[0].model"),

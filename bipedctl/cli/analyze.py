@@ -116,7 +116,7 @@ def analyze(study: StudyArg = None,
                       f"({m.friction_closing_state_time:.3f} s); the foot unloads at {m.normal_closing:.3g} rad/s "
                       f"or {m.normal_closing_state:.3g}")
     if tolerance is not None:
-        console.print(f"impact-velocity disturbances d[k] ~ N(0, σ²) per stride: to first order the worst margin's "
+        console.print(f"impact-velocity disturbances d\\[k] ~ N(0, σ²) per stride: to first order the worst margin's "
                       f"standard deviation equals the margin at σ = {tolerance.sigma:.3g} rad/s ({tolerance.stance} "
                       f"stance, {tolerance.margin}, {tolerance.time:.3f} s into the step); a 100-step walk reaches "
                       f"it at about σ/2.5 = {tolerance.sigma / 2.5:.2g}", highlight=False)

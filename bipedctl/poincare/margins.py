@@ -17,6 +17,10 @@ errors of 0.037 (right stance) and 0.050 (left), both right at the start of the 
 state-output H2 design, whose stride map is 6× quieter (H2 67 → 6.5), has 0.021 and, in
 the left stance, velocity errors of 0.14 rad/s at 0.156 s: its rigid walk under d[k] of
 1e-2 rad/s left the cone 0.154 s into a left step. These are first-order figures.
+
+Under white d[k] the section state settles at a covariance Σ (Σ − AΣAᵀ = BBᵀ), and every
+margin then spreads with it: :func:`disturbance_tolerance` is the d[k] std at which the
+worst margin's spread equals the margin, the figure the rigid walks under d[k] follow.
 """
 
 from __future__ import annotations

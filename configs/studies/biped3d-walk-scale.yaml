@@ -15,8 +15,12 @@ gait: ../gaits/biped3d-0.6-soft-landing.yaml
 controller: ../controllers/biped3d.yaml
 orbit: ../orbits/biped3d-0.6-soft-landing.npz
 exp: {w: 5.0, max_iter: 20, target_rho: 0.6, across_models: true}
-# H2 across both models: BFGS reaches the ρ cap in 3 iterations (H2 20.9 → 17.0), then its
-# line search at the cap takes minutes per iteration (not yet a shipped design)
-h2: {w: 0.1, max_iter: 8, method: bfgs, max_rho: 0.75, across_models: true}
+# H2 across both models, BFGS with a log barrier on ρ < 0.75 (on the hard cap it reached the
+# cap in 3 iterations, then each line search there ran for minutes). Six iterations take H2
+# 20.9 → 11.7 (about 4 min); the next ones find no step (the measured model's gradient is the
+# rigid one's), so they are not run:
+#   bipedctl design h2 configs/studies/biped3d-walk-scale.yaml \
+#       --from results/biped3d-walk-scale-exp --out results/biped3d-walk-scale-h2
+h2: {w: 0.1, max_iter: 8, method: bfgs, max_rho: 0.75, across_models: true, barrier: 1.0e-3, bfgs_iterations: 6}
 design_models:
   - {name: rigid-walk-scale, model: rigid, fd_step: 0.01}
