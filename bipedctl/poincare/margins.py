@@ -20,7 +20,8 @@ the left stance, velocity errors of 0.14 rad/s at 0.156 s: its rigid walk under 
 
 Under white d[k] the section state settles at a covariance Σ (Σ − AΣAᵀ = BBᵀ), and every
 margin then spreads with it: :func:`disturbance_tolerance` is the d[k] std at which the
-worst margin's spread equals the margin, the figure the rigid walks under d[k] follow.
+worst margin's spread equals the margin (first order: on the 3D walk-scale designs their
+rigid walks under d[k] begin to fall near it, yet a design with twice the figure fell alike).
 """
 
 from __future__ import annotations
@@ -166,7 +167,8 @@ class DisturbanceTolerance:
     equals the margin itself. A walk of N strides leaves the margin at about σ/2.5 for N = 100
     (the largest of 100 normal draws is about 2.5 standard deviations). On the 3D
     soft-landing walk-scale exp design: 3.4e-3 rad/s, the right stance's friction cone right
-    after impact; its rigid walks fall at 2e-3 in 1 of 10 and at 3e-3 in 8 of 10."""
+    after impact; its rigid walks fall at 2e-3 in 1 of 10 and at 3e-3 in 8 of 10. A first-order
+    figure: a design with 6.2e-3 fell alike (its walks spread beyond the map's linear range)."""
 
     sigma: float  # [rad/s]: the std of d[k] at which the worst margin's std equals the margin
     stance: str
