@@ -92,7 +92,7 @@ def analyze(study: StudyArg = None,
     gap = map_simulator_gap(st, orbit, plant, lin)
     friction = load_gait(st.paths["gait"]).friction
     margins = within_step_margins(plant, st.layout.xi0, friction)
-    tolerance = disturbance_tolerance(plant, st.layout.xi0, friction)
+    tolerance = disturbance_tolerance(plant, st.layout.xi0, friction, lin=lin)
     contact = contact_models(st, orbit, plant)
     fragile = fragility(plant, st.layout.xi0, scale=st.layout.parameter_scale[plant.free])
     console.print(eigen_table(f"{st.spec.name}: dominant eigenvalues of A(ξ)", ev))

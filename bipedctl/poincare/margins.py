@@ -32,7 +32,7 @@ import casadi as cs
 import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 
-from bipedctl.bmi.linear import spectral_radius
+from bipedctl.bmi.linear import Linearization, spectral_radius
 from bipedctl.poincare.stride import PoincarePlant
 
 
@@ -181,13 +181,14 @@ class DisturbanceTolerance:
         return asdict(self)
 
 
-def disturbance_tolerance(plant: PoincarePlant, xi: np.ndarray, friction: float,
-                          every: int = 2) -> DisturbanceTolerance | None:
-    """:class:`DisturbanceTolerance` at ξ; None when A(ξ) is not Schur stable (no stationary
-    covariance) or the study's disturbances are not the post-impact velocities."""
+def disturbance_tolerance(plant: PoincarePlant, xi: np.ndarray, friction: float, every: int = 2,
+                          lin: Linearization | None = None) -> DisturbanceTolerance | None:
+    """:class:`DisturbanceTolerance` at ξ (``lin``: plant(ξ), if already evaluated); None when
+    A(ξ) is not Schur stable (no stationary covariance) or the study's disturbances are not
+    the post-impact velocities."""
     if plant.disturbances != "velocities":
         return None
-    lin = plant(xi)
+    lin = plant(xi) if lin is None else lin
     if not np.all(np.isfinite(lin.A)) or spectral_radius(lin.A) >= 1:
         return None
     U, d, _ = plant.balanced_chart()
