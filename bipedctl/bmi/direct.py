@@ -211,6 +211,7 @@ def design_direct(plant: Plant, xi0: np.ndarray, kind: str, *, max_iter: int = 2
             return (DesignResult("h2", "not_converged", "the starting design is not exponentially stable "
                                  f"(ρ = {initial.spectral_radius:.4f})", initial, initial, xi0, [], "bfgs"),
                     {"plant_evaluations": evals.evaluations})
+        weight = barrier * initial.h2_norm**2  # the barrier in units of the start's H2²
 
         def f(z):
             lin = evals(xi_of(z))
@@ -221,7 +222,6 @@ def design_direct(plant: Plant, xi0: np.ndarray, kind: str, *, max_iter: int = 2
                 r, gr = radius_gradient(lin.A, lin.dA)
                 j, g = j - weight * np.log1p(-r / cap), g + weight * gr / (cap - r)
             return j, g * d
-        weight = barrier * initial.h2_norm**2
         stop = None
     else:
         raise ValueError(f"unknown design kind {kind!r}")
