@@ -51,6 +51,24 @@ def test_jacobians_against_finite_differences(plant, orbit, study, check_jacobia
     assert np.abs(B_fd - B).max() / np.abs(B).max() < 1e-5
 
 
+def test_sensitivity_sum_matches_the_step_recursion(plant, study):
+    """∂Φ(T)/∂ξ as the sum Σ_k Λ_k ∂T_k/∂ξ Φ_k of rank-one stage terms (the production path)
+    against differentiating the RK4 tangent recursion step by step (the path the post-impact
+    correction needs): the same discrete map, so equal to rounding, at a random ξ."""
+    rng = np.random.default_rng(3)
+    xi = study.layout.xi0 + 0.2 * rng.normal(size=study.layout.xi0.shape)
+    for name, ph in plant.phases.items():
+        params = [int(k) for k in plant.free if study.layout.entry(int(k)).phase == name]
+        entries = [study.layout.entry(k) for k in params]
+        acts, cols = np.array([e.row for e in entries]), np.array([e.col for e in entries])
+        wq, wv = np.array([e.wq for e in entries]), np.array([e.wv for e in entries])
+        J = ph.F0 + ph.G @ ph.feedback(xi)
+        Phi_sum, Psi_sum = ph._sandwich_sensitivities(J, acts, cols, wq, wv)
+        Phi_rec, Psi_rec = ph._forward_sensitivities(J, np.zeros((0,)), acts, cols, wq[:, None], wv[:, None])
+        assert np.abs(Phi_sum - Phi_rec).max() < 1e-12 * np.abs(Phi_rec).max()
+        assert np.abs(Psi_sum - Psi_rec).max() < 1e-10 * np.abs(Psi_rec).max()
+
+
 def test_design_exp_then_h2_through_the_cli(cache, tmp_path, orbit):
     exp_dir = tmp_path / "exp"
     res = runner.invoke(app, ["design", "exp", str(STUDY), "--out", str(exp_dir)])

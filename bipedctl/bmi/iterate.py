@@ -201,7 +201,7 @@ def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "re
                max_iter: int = 10, target_rho: float = 1.0, solver: ExpStepSolver | None = None,
                on_iteration: Callback | None = None, history: list[IterationRecord] | None = None,
                scale: np.ndarray | None = None, certify: Certifier | None = None,
-               step_iterations: int = 300, w_growth: float = 1.0) -> DesignResult:
+               step_iterations: int = 3000, w_growth: float = 1.0) -> DesignResult:
     """Exponential design (Section IV): iterate until ρ(A(ξ)) < target_rho.
 
     ``history`` resumes an interrupted run whose last iterate is ``xi0``; ``scale`` (one

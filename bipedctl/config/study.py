@@ -30,11 +30,13 @@ class ExpDesign(Strict):
     # (bmi/linear.stability_radius): the largest error of the stride map, of any structure,
     # that the design provably survives
     objective: Literal["spectral_radius", "stability_radius"] = "spectral_radius"
-    # Ipopt's cap per BMI step. At 300 the 3D default's first step ends at the cap, and the
-    # design path then depends on the BLAS thread count (1 thread: ρ 0.6116 in 6 steps;
-    # 2: 0.911 after 15, not converged). At 3000 every step solves (462–1032 iterations for
-    # the first) and 1 and 2 threads give the same path, ρ 0.6491 in 7 steps (33 s / 96 s).
-    step_iterations: PositiveInt = 300
+    # Ipopt's cap per BMI step. At 300 the 3D studies' first steps ended at the cap and the
+    # design path depended on rounding: the BLAS thread count (3D default, 1 thread: ρ 0.6116
+    # in 6 steps; 2: 0.911 after 15, not converged) or a 1e-14 change in the sensitivities
+    # (0.668 in 6 → 0.617 in 9). At 3000 every step solves (462–1032 iterations for the
+    # first) and the path is the same with 1 and 2 threads and either sensitivity sum: ρ
+    # 0.6491 in 7 steps (3D default, 30 s / 74 s on 1 / 2 threads), 0.5159 in 7 (soft landing)
+    step_iterations: PositiveInt = 3000
     # the trust region may widen to w_growth × w after full steps (1: w is the paper's fixed
     # weight, as shipped). On random families w = 0.1 converged at 100 and stalled at 1.
     w_growth: float = Field(1.0, ge=1.0)

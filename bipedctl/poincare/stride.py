@@ -169,17 +169,17 @@ class StancePhase:
     def correction(self, xi: np.ndarray) -> np.ndarray:
         """Uc(ξ) = K_q ∂e_c/∂x₀ + K_v ∂ė_c/∂x₀ at the correction's stages: (W, 4, m, 2n)."""
         Kq, Kv = self.layout.gains(xi, self.stance)
-        return np.einsum("me,nsex->nsmx", Kq, self.Ec) + np.einsum("me,nsex->nsmx", Kv, self.Edc)
+        return Kq @ self.Ec + Kv @ self.Edc
 
     def correction_inputs(self, xi: np.ndarray) -> np.ndarray:
         """G Uc(ξ): ∂ẋ/∂x₀ at the correction's stages, (W, 4, 2n, 2n)."""
-        return np.einsum("nsxm,nsmy->nsxy", self.G[: len(self.Ec)], self.correction(xi))
+        return self.G[: len(self.Ec)] @ self.correction(xi)
 
     def feedback(self, xi: np.ndarray, every: int = 1) -> np.ndarray:
         """U(ξ) at the stages of every ``every``-th node: (N / every, 4, m, 2n)."""
         Kq, Kv = self.layout.gains(xi, self.stance)
         E, Ed = self.E[::every], self.Ed[::every]
-        return -(np.einsum("me,nsex->nsmx", Kq, E) + np.einsum("me,nsex->nsmx", Kv, Ed))
+        return -(Kq @ E + Kv @ Ed)
 
     def grid_check(self, xi: np.ndarray, every: int = 1) -> tuple[float, float]:
         """(max |R(hλ)| over the stable modes of every ``every``-th node's stage Jacobians
@@ -187,7 +187,7 @@ class StancePhase:
         fastest mode (high gains on a small inertia), and the map's A is that of the
         integrator, not of the robot."""
         U = self.feedback(xi, every)
-        J = self.F0[::every] + np.einsum("nsxm,nsmy->nsxy", self.G[::every], U)
+        J = self.F0[::every] + self.G[::every] @ U
         lam = np.linalg.eigvals(J.reshape(-1, *J.shape[2:])).ravel() * self.phase.h
         stable = lam[lam.real < 0]
         if not stable.size:
@@ -206,18 +206,64 @@ class StancePhase:
     # -- linearization ---------------------------------------------------------------
     def jacobian(self, xi: np.ndarray, params: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """D = PΦ(T) and ∂D/∂ξ_k for the layout entries ``params`` (all of this phase)."""
-        nx, h, N = 2 * self.model.n, self.phase.h, self.phase.steps
         U = self.feedback(xi)
-        J = self.F0 + np.einsum("nsxm,nsmy->nsxy", self.G, U)
+        J = self.F0 + self.G @ U
         entries = [self.layout.entry(int(k)) for k in params]
         acts = np.array([e.row for e in entries], dtype=int)
         cols = np.array([e.col for e in entries], dtype=int)
         wq = np.array([e.wq for e in entries])[:, None]
         wv = np.array([e.wv for e in entries])[:, None]
         Gc = self.correction_inputs(xi)
+        if len(Gc):
+            Phi, Psi = self._forward_sensitivities(J, Gc, acts, cols, wq, wv)
+        else:
+            Phi, Psi = self._sandwich_sensitivities(J, acts, cols, wq[:, 0], wv[:, 0])
+        return self.projection @ Phi, self.projection @ Psi
+
+    def _sandwich_sensitivities(self, J: np.ndarray, acts, cols, wq, wv) -> tuple[np.ndarray, np.ndarray]:
+        """Φ(T) and ∂Φ(T)/∂ξ_k as the exact sum over the RK4 steps k and stages r,
+        ∂Φ(T)/∂ξ = Σ_k Λ_k ∂T_k/∂ξ Φ_k (Φ_k = T_{k−1}⋯T_0, Λ_k = T_{N−1}⋯T_{k+1}). Each stage
+        Jacobian's ∂J_r/∂ξ = g_r wᵣᵀ is rank one, so ∂T_k/∂ξ = h/6 Σ_r (Q_r g_r)(M_rᵀ w_r)ᵀ with
+        M_r the stage's (I + c K_{r−1}) and Q_r = β_r I + Q_{r+1} c_{r+1} J_{r+1} (β = 1, 2, 2, 1;
+        c = h/2, h/2, h): the sum is one (nx × 4N) by (4N × nx) product per parameter instead
+        of a (P, nx, nx) recursion per step. Same numbers as the recursion to rounding."""
+        nx, h, N = J.shape[-1], self.phase.h, self.phase.steps
+        I = np.eye(nx)
+        J1, J2, J3, J4 = (J[:, r] for r in range(4))
+        K1 = J1
+        K2 = J2 @ (I + h / 2 * K1)
+        K3 = J3 @ (I + h / 2 * K2)
+        K4 = J4 @ (I + h * K3)
+        T = I + h / 6 * (K1 + 2 * K2 + 2 * K3 + K4)  # (N, nx, nx)
+        M = np.stack([np.broadcast_to(I, K1.shape), I + h / 2 * K1, I + h / 2 * K2, I + h * K3], axis=1)
+        Q4 = np.broadcast_to(I, K1.shape)
+        Q3 = 2 * I + h * Q4 @ J4
+        Q2 = 2 * I + h / 2 * Q3 @ J3
+        Q1 = I + h / 2 * Q2 @ J2
+        Q = np.stack([Q1, Q2, Q3, Q4], axis=1)  # (N, 4, nx, nx)
+        Phi = np.empty((N + 1, nx, nx))
+        Lam = np.empty((N, nx, nx))
+        Phi[0], Lam[N - 1] = I, I
+        for k in range(N):
+            Phi[k + 1] = T[k] @ Phi[k]
+        for k in range(N - 1, 0, -1):
+            Lam[k - 1] = Lam[k] @ T[k]
+        left = Lam[:, None] @ Q @ self.G  # (N, 4, nx, m): Λ_k Q_r g_r for every actuator
+        # (E_r M_r Φ_k)ᵀ: the right factors for every error column
+        right_q = np.swapaxes(self.E @ M @ Phi[:N, None], -1, -2)  # (N, 4, nx, ne)
+        right_v = np.swapaxes(self.Ed @ M @ Phi[:N, None], -1, -2)
+        L = left.reshape(4 * N, nx, -1)[:, :, acts].transpose(2, 1, 0)  # (P, nx, 4N)
+        R = -(wq[:, None, None] * right_q.reshape(4 * N, nx, -1)[:, :, cols].transpose(2, 0, 1)
+              + wv[:, None, None] * right_v.reshape(4 * N, nx, -1)[:, :, cols].transpose(2, 0, 1))  # (P, 4N, nx)
+        return Phi[N], h / 6 * (L @ R)
+
+    def _forward_sensitivities(self, J, Gc, acts, cols, wq, wv) -> tuple[np.ndarray, np.ndarray]:
+        """Φ(T) and ∂Φ(T)/∂ξ_k by differentiating the RK4 tangent recursion step by step (with
+        the post-impact correction's constant input δx₀ at its stages)."""
+        nx, h, N = J.shape[-1], self.phase.h, self.phase.steps
         I = np.eye(nx)
         Phi = np.eye(nx)
-        Psi = np.zeros((len(params), nx, nx))
+        Psi = np.zeros((len(acts), nx, nx))
         for k in range(N):
             J1, J2, J3, J4 = J[k]
             g = self.G[k][:, :, acts].transpose(0, 2, 1)  # (4, P, nx)
@@ -243,14 +289,14 @@ class StancePhase:
                 Phi_next = Phi_next + h / 6 * (L1 + 2 * L2 + 2 * L3 + L4)
                 Psi_next = Psi_next + h / 6 * (dL1 + 2 * dL2 + 2 * dL3 + dL4)
             Phi, Psi = Phi_next, Psi_next
-        return self.projection @ Phi, self.projection @ Psi
+        return Phi, Psi
 
     def transitions(self, xi: np.ndarray, every: int = 1) -> list[tuple[int, np.ndarray, np.ndarray]]:
         """(k, Φ_k, J_k, Jc_k) at the nodes k = 0, every, 2·every, … of the phase: Φ_k =
         ∂x_k/∂x_0 of the production map's RK4 steps, J_k = ∂ẋ/∂x of the closed loop at node k
         and Jc_k = ∂ẋ/∂x₀ there (the post-impact correction's direct effect; 0 without it)."""
         nx, h = 2 * self.model.n, self.phase.h
-        J = self.F0 + np.einsum("nsxm,nsmy->nsxy", self.G, self.feedback(xi))
+        J = self.F0 + self.G @ self.feedback(xi)
         Gc = self.correction_inputs(xi)
         I, none = np.eye(nx), np.zeros((nx, nx))
         Phi, out = np.eye(nx), []
@@ -504,5 +550,4 @@ class PoincarePlant:
         d = self._balance
         Ui, Uo = U * d[None, :], U / d[None, :]  # x = U D s, s = D⁻¹ Uᵀ x
         return Linearization(Uo.T @ DP @ Ui, Uo.T @ B, self.C_full @ Ui,
-                             np.einsum("xi,pxy,yj->pij", Uo, dDP, Ui),
-                             np.einsum("xi,pxd->pid", Uo, dB))
+                             Uo.T @ dDP @ Ui, Uo.T @ dB)
