@@ -111,6 +111,48 @@ def test_h2_barrier_keeps_the_minimum_inside_the_cap_with_fewer_evaluations(seed
     assert c_soft["h2_squared"] == pytest.approx(soft.final.h2_norm**2, rel=1e-9)
 
 
+def test_h2_target_stops_bfgs_once_it_is_met():
+    """With target_h2 BFGS stops at the first iterate whose H2 norm is at most the target:
+    fewer iterations than the free run, which goes lower, and the iterate before it was above."""
+    p = MatrixPlant.random(6, 10, rho=0.7, seed=0)
+    free, _ = design_direct(p, np.zeros(10), "h2", max_rho=0.9, max_iter=200, barrier=1e-3)
+    target = 0.5 * (free.initial.h2_norm + free.final.h2_norm)
+    res, cert = design_direct(p, np.zeros(10), "h2", max_rho=0.9, max_iter=200, barrier=1e-3, target_h2=target)
+    assert cert["bfgs_status"] == "target met" and res.status == "converged"
+    assert res.final.h2_norm <= target < res.iterations[-2].h2_norm
+    assert len(res.iterations) < len(free.iterations) and free.final.h2_norm < res.final.h2_norm
+
+
+def test_h2_target_reduction_through_the_cli(tmp_path, orbit):
+    """h2.target_reduction r stops the planar BFGS-H2 at H2 ≤ (1 − r)·H2(ξ⁰); r outside (0, 1)
+    is a config error (exit 2, nothing written)."""
+    import yaml
+    from typer.testing import CliRunner
+
+    from bipedctl.cli.main import app
+    from bipedctl.config.loader import config_path
+
+    src = config_path("studies", "biped2d-exp")
+    study = yaml.safe_load(src.read_text())
+    for key in ("robot", "gait", "controller", "orbit"):
+        if key in study:
+            study[key] = str((src.parent / study[key]).resolve())
+    exp = tmp_path / "exp"
+    assert CliRunner().invoke(app, ["design", "exp", str(src), "--out", str(exp)]).exit_code == 0
+    for r, code in ((0.3, 0), (1.0, 2)):
+        path = tmp_path / f"s{r}.yaml"
+        path.write_text(yaml.safe_dump(study | {"h2": {"method": "bfgs", "barrier": 1e-3, "target_reduction": r}}))
+        out = tmp_path / f"h2-{r}"
+        res = CliRunner().invoke(app, ["design", "h2", str(path), "--from", str(exp), "--out", str(out)])
+        assert res.exit_code == code, res.output
+        if code:
+            assert "target_reduction" in res.output and "Traceback" not in res.output and not out.exists()
+            continue
+        rep = json.loads((out / "report.json").read_text())
+        assert rep["direct"]["bfgs_status"] == "target met"
+        assert rep["final"]["h2_norm"] <= 0.7 * rep["initial"]["h2_norm"] * (1 + 1e-12)
+
+
 def test_h2_design_refuses_an_unstable_start():
     p = MatrixPlant.random(5, 6, rho=1.3, seed=0)
     res, _ = design_direct(p, np.zeros(6), "h2")
@@ -136,7 +178,7 @@ def test_design_with_bfgs_through_the_cli(tmp_path, orbit):
     assert res.exit_code == 0, res.output
     rep2 = json.loads((h2 / "report.json").read_text())
     assert rep2["final"]["h2_norm"] < rep2["initial"]["h2_norm"]
-    assert rep2["final"]["spectral_radius"] < max(rep2["settings"]["max_rho"], rep["final"]["spectral_radius"])
+    assert rep2["final"]["spectral_radius"] < rep2["direct"]["rho_cap"]
 
 
 def test_bad_method_is_a_config_error(tmp_path):

@@ -160,17 +160,18 @@ class _Counter:
 
 def design_direct(plant: Plant, xi0: np.ndarray, kind: str, *, max_iter: int = 200,
                   target_rho: float | None = None, max_rho: float = 1.0, scale: np.ndarray | None = None,
-                  chart: np.ndarray | None = None, barrier: float = 0.0,
+                  chart: np.ndarray | None = None, barrier: float = 0.0, target_h2: float | None = None,
                   on_iteration: Callback | None = None) -> tuple[DesignResult, dict]:
     """BFGS on ρ(A(ξ)) (``kind`` "exp", stopping below ``target_rho`` if given), on
-    ‖T_dc(ξ)‖²_H2 subject to ρ(A(ξ)) < max(max_rho, ρ of the start) ("h2", which needs a
-    stable start), or on 1/r(T A(ξ) T⁻¹), r the stability radius ("robust": the largest
+    ‖T_dc(ξ)‖²_H2 subject to ρ(A(ξ)) < max_rho, or halfway from the start's ρ to 1 if it is
+    beyond ("h2", which needs a stable start), or on 1/r(T A(ξ) T⁻¹), r the stability radius ("robust": the largest
     unstructured error of A, measured in the chart T, that the design survives; T =
     ``chart``, default I). ``scale`` sets the units z = ξ_free / scale, as in :func:`design_exp`.
     ``barrier`` > 0 adds −barrier·H2²(ξ⁰)·log(1 − ρ/cap) to the H2 objective: its minimum then
     lies inside the cap, where the line search meets the Wolfe conditions, instead of on
     the cap, where it bisects against the infinite wall (dozens of plant evaluations per
-    iteration; minutes each for a measured model).
+    iteration; minutes each for a measured model). ``target_h2``: "h2" stops once the H2 norm
+    is at most this.
     Returns the result (the report's schema: one record per BFGS iteration) and the
     certificate with the number of plant evaluations."""
     t_start = time.perf_counter()
@@ -180,7 +181,10 @@ def design_direct(plant: Plant, xi0: np.ndarray, kind: str, *, max_iter: int = 2
     evals = _Counter(plant)
     first = evals(xi0)
     initial = Evaluation.of(first)
-    cap = max(max_rho, initial.spectral_radius)
+    # from a start beyond max_rho, halfway from its ρ to 1 (as the reduced H2 step): a cap at
+    # the start's own ρ would put the start on the wall, outside the objective's domain
+    rho0 = initial.spectral_radius
+    cap = max_rho if rho0 < max_rho else 0.5 * (rho0 + 1)
 
     def xi_of(z: np.ndarray) -> np.ndarray:
         xi = xi0.copy()
@@ -222,7 +226,7 @@ def design_direct(plant: Plant, xi0: np.ndarray, kind: str, *, max_iter: int = 2
                 r, gr = radius_gradient(lin.A, lin.dA)
                 j, g = j - weight * np.log1p(-r / cap), g + weight * gr / (cap - r)
             return j, g * d
-        stop = None
+        stop = None if target_h2 is None else (lambda z, _fz: Evaluation.of(evals(xi_of(z))).h2_norm <= target_h2)
     else:
         raise ValueError(f"unknown design kind {kind!r}")
 
@@ -256,7 +260,8 @@ def design_direct(plant: Plant, xi0: np.ndarray, kind: str, *, max_iter: int = 2
         if kind == "robust":
             cert["stability_radius"] = 1.0 / fz if np.isfinite(fz) and fz > 0 else 0.0
     else:
-        converged = final.h2_norm < initial.h2_norm and final.spectral_radius < cap
+        converged = (final.h2_norm < initial.h2_norm if target_h2 is None else final.h2_norm <= target_h2) \
+            and final.spectral_radius < cap
         P = solve_discrete_lyapunov(lin.A, lin.B @ lin.B.T)
         cert = {"h2_bound_mu": float(np.trace(lin.C @ P @ lin.C.T)), "h2_squared": h2_norm(lin.A, lin.B, lin.C) ** 2,
                 "rho_cap": cap}

@@ -124,13 +124,15 @@ def _direct_h2(st: Study, plant, pools: list, xi0: np.ndarray, cfg, scale: np.nd
     re-measuring the touchdown mismatches before each. Returns (result, certificate, rounds)."""
     if not isinstance(plant, MatchedChannels):
         res, cert = design_direct(plant, xi0, "h2", max_iter=cfg.bfgs_iterations, max_rho=cfg.max_rho,
-                                  scale=scale, barrier=cfg.barrier, on_iteration=on_iteration)
+                                  scale=scale, barrier=cfg.barrier, target_h2=cfg.target_h2,
+                                  on_iteration=on_iteration)
         return res, cert, None
     update, rounds, xi = _mismatch_updater(st, plant, pools, cfg.mismatch_weight), [], xi0
     for _ in range(cfg.rounds):  # the records reach the report through on_iteration
         rounds.append(update(xi))
         res, cert = design_direct(plant, xi, "h2", max_iter=cfg.bfgs_iterations, max_rho=cfg.max_rho,
-                                  scale=scale, barrier=cfg.barrier, on_iteration=on_iteration)
+                                  scale=scale, barrier=cfg.barrier, target_h2=cfg.target_h2,
+                                  on_iteration=on_iteration)
         xi = res.xi
     rounds.append(update(xi))
     return res, cert, rounds
@@ -174,6 +176,9 @@ def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, override
             res, direct = _robust_stage(st, plant, res, direct, cfg, scale, on_iteration)
     else:
         cfg = st.spec.h2.model_copy(update={k: v for k, v in overrides.items() if v is not None})
+        if cfg.target_reduction is not None:  # as an absolute target, the lower of the two
+            reduced = (1 - cfg.target_reduction) * Evaluation.of(initial).h2_norm
+            cfg = cfg.model_copy(update={"target_h2": min(reduced, cfg.target_h2 or reduced)})
         opts = dict(w=cfg.w, target_h2=cfg.target_h2, max_rho=cfg.max_rho, on_iteration=on_iteration,
                     history=list(history), scale=scale, certify=certifier, step_iterations=cfg.step_iterations,
                     w_growth=cfg.w_growth,

@@ -46,6 +46,8 @@ class H2Design(Strict):
     w: PositiveFloat = 0.1
     max_iter: PositiveInt = 3
     target_h2: PositiveFloat | None = None
+    # stop once H2 ≤ (1 − target_reduction) × the starting design's (with target_h2: the lower)
+    target_reduction: float | None = Field(None, gt=0, lt=1)
     max_rho: float = Field(0.9, gt=0, le=1)  # stability margin kept by the H2 iterations
     # extra disturbance channels: the touchdown mismatch of every design model (one stride
     # from x*, in the rigid chart), × mismatch_weight, re-measured before each of `rounds`
