@@ -111,6 +111,20 @@ def test_h2_barrier_keeps_the_minimum_inside_the_cap_with_fewer_evaluations(seed
     assert c_soft["h2_squared"] == pytest.approx(soft.final.h2_norm**2, rel=1e-9)
 
 
+def _planar_study() -> dict:
+    """The planar study's spec with its file references made absolute (to write it elsewhere)."""
+    import yaml
+
+    from bipedctl.config.loader import config_path
+
+    src = config_path("studies", "biped2d-exp")
+    spec = yaml.safe_load(src.read_text())
+    for key in ("robot", "gait", "controller", "orbit"):
+        if key in spec:
+            spec[key] = str((src.parent / spec[key]).resolve())
+    return spec
+
+
 def test_h2_target_stops_bfgs_once_it_is_met():
     """With target_h2 BFGS stops at the first iterate whose H2 norm is at most the target:
     fewer iterations than the free run, which goes lower, and the iterate before it was above."""
@@ -133,10 +147,7 @@ def test_h2_target_reduction_through_the_cli(tmp_path, orbit):
     from bipedctl.config.loader import config_path
 
     src = config_path("studies", "biped2d-exp")
-    study = yaml.safe_load(src.read_text())
-    for key in ("robot", "gait", "controller", "orbit"):
-        if key in study:
-            study[key] = str((src.parent / study[key]).resolve())
+    study = _planar_study()
     exp = tmp_path / "exp"
     assert CliRunner().invoke(app, ["design", "exp", str(src), "--out", str(exp)]).exit_code == 0
     for r, code in ((0.3, 0), (1.0, 2)):
@@ -309,13 +320,8 @@ def test_robust_objective_through_the_cli_and_its_config_error(tmp_path, orbit):
     from typer.testing import CliRunner
 
     from bipedctl.cli.main import app
-    from bipedctl.config.loader import config_path
 
-    src = config_path("studies", "biped2d-exp")
-    spec = yaml.safe_load(src.read_text())
-    for key in ("robot", "gait", "controller", "orbit"):
-        if key in spec:
-            spec[key] = str((src.parent / spec[key]).resolve())
+    spec = _planar_study()
     study = tmp_path / "robust.yaml"
     for method in ("bfgs", "bmi"):
         spec["exp"] = {"method": method, "objective": "stability_radius", "bfgs_iterations": 40,

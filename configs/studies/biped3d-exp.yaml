@@ -13,7 +13,9 @@ gait: ../gaits/biped3d-0.6.yaml
 controller: ../controllers/biped3d.yaml
 orbit: ../orbits/biped3d-0.6.npz
 exp: {w: 5.0, max_iter: 20, target_rho: 0.7}
-# H2: BFGS on the H2 norm with a log barrier on ρ < 0.9, stopped at the paper's reduction
-# (−56.65%): from the exp design 8.012 → 3.436 (−57%, ρ 0.64) in 20 s, where the BMI
-# iteration (method: bmi, w 0.1, 8 steps) took 80 s for −33% (results/bench_direct.json)
-h2: {w: 0.1, max_iter: 8, method: bfgs, max_rho: 0.9, barrier: 1.0e-3, target_reduction: 0.57}
+# H2: the paper's BMI iteration (8.012 → 5.318, −34%, ρ 0.554). BFGS gets further faster
+# (`method: bfgs, barrier: 1.0e-3, target_reduction: 0.57`: −57% at ρ 0.64 in 20 s; on the
+# hard cap 0.9: −53%), but both BFGS designs fall within 1–8 steps in every cell of the
+# robustness matrix where this one walks as the exp design does (rigid σ 1e-3 0.3, MuJoCo
+# 4 ms 0.0; 10 trials): the trust region keeps ξ near the exp design
+h2: {w: 0.1, max_iter: 8}
