@@ -11,7 +11,8 @@ the nonlinear θ-based law instead and stay an independent check.
 
 Sensitivities: along the orbit nothing depends on ξ, so each stage Jacobian is
 J(ξ) = F0 + G U(ξ), affine in ξ with rank-one ∂J/∂ξ_k = −G[:, a] (wq E[b] + wv Ė[b]);
-differentiating the RK4 tangent recursion gives ∂Φ/∂ξ_k exactly for the discrete map. The
+differentiating the RK4 tangent recursion gives ∂Φ/∂ξ_k exactly for the discrete map, summed
+as Σ_k Λ_k ∂T_k/∂ξ Φ_k over the steps (StancePhase._sandwich_sensitivities). The
 guard adds the projection P = I − v h_xᵀ/(h_x v) (v = ∂x_end/∂τ of the last, variable
 step), which does not depend on ξ on the orbit, so ∂(PΦ)/∂ξ = P ∂Φ/∂ξ.
 """
