@@ -15,7 +15,8 @@ orbit: ../orbits/biped3d-0.6.npz
 exp: {w: 5.0, max_iter: 20, target_rho: 0.7}
 # H2: the paper's BMI iteration (8.012 → 5.318, −34%, ρ 0.554). BFGS gets further faster
 # (`method: bfgs, barrier: 1.0e-3, target_reduction: 0.57`: −57% at ρ 0.64 in 20 s; on the
-# hard cap 0.9: −53%), but both BFGS designs fall within 1–8 steps in every cell of the
-# robustness matrix where this one walks as the exp design does (rigid σ 1e-3 0.3, MuJoCo
-# 4 ms 0.0; 10 trials): the trust region keeps ξ near the exp design
+# hard cap 0.9: −53%), but the barrier design falls in all 20 cells of the robustness matrix
+# (every walk within 9 steps) and the hard-cap one in both cells tried, where this one walks
+# as the exp design does (rigid σ 1e-3 0.3, MuJoCo 4 ms 0.0; 10 trials): the trust region
+# keeps ξ near the exp design
 h2: {w: 0.1, max_iter: 8}
