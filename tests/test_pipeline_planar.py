@@ -64,7 +64,7 @@ def test_sensitivity_sum_matches_the_step_recursion(plant, study):
         wq, wv = np.array([e.wq for e in entries]), np.array([e.wv for e in entries])
         J = ph.F0 + ph.G @ ph.feedback(xi)
         Phi_sum, Psi_sum = ph._sandwich_sensitivities(J, acts, cols, wq, wv)
-        Phi_rec, Psi_rec = ph._forward_sensitivities(J, np.zeros((0,)), acts, cols, wq[:, None], wv[:, None])
+        Phi_rec, Psi_rec = ph._forward_sensitivities(J, np.zeros((0,)), acts, cols, wq, wv)
         assert np.abs(Phi_sum - Phi_rec).max() < 1e-12 * np.abs(Phi_rec).max()
         assert np.abs(Psi_sum - Psi_rec).max() < 1e-10 * np.abs(Psi_rec).max()
 

@@ -130,10 +130,8 @@ def _stride_rows(plant: PoincarePlant, xi: np.ndarray, friction: float, every: i
     right stance from Δ_LR(φ_L(Δ_RL(x))), to first order): (stance, "friction" or "normal
     force", t, the row of δm/m in x (2n), the row of δm/m in the post-impact velocity error d
     of the right stance's start: the channels of d[k], zero in the left stance)."""
-    free = plant.free
-    phase_of = np.array([plant.layout.entry(int(k)).phase for k in free])
     _, J_RL = plant.impact("R", plant.x_star)
-    DL, _ = plant.phases["L"].jacobian(xi, free[phase_of == "L"])
+    DL, _ = plant.phases["L"].jacobian(xi, plant.free[:0])  # the transition only: no sensitivities
     _, J_LR = plant.impact("L", plant.phases["L"].end)
     into = {"L": J_RL, "R": J_LR @ DL @ J_RL}
     B0 = np.eye(2 * plant.model.n)[:, plant.channels]

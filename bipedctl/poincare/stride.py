@@ -212,13 +212,13 @@ class StancePhase:
         entries = [self.layout.entry(int(k)) for k in params]
         acts = np.array([e.row for e in entries], dtype=int)
         cols = np.array([e.col for e in entries], dtype=int)
-        wq = np.array([e.wq for e in entries])[:, None]
-        wv = np.array([e.wv for e in entries])[:, None]
+        wq = np.array([e.wq for e in entries])
+        wv = np.array([e.wv for e in entries])
         Gc = self.correction_inputs(xi)
         if len(Gc):
             Phi, Psi = self._forward_sensitivities(J, Gc, acts, cols, wq, wv)
         else:
-            Phi, Psi = self._sandwich_sensitivities(J, acts, cols, wq[:, 0], wv[:, 0])
+            Phi, Psi = self._sandwich_sensitivities(J, acts, cols, wq, wv)
         return self.projection @ Phi, self.projection @ Psi
 
     def _sandwich_sensitivities(self, J: np.ndarray, acts, cols, wq, wv) -> tuple[np.ndarray, np.ndarray]:
@@ -262,6 +262,7 @@ class StancePhase:
         """Φ(T) and ∂Φ(T)/∂ξ_k by differentiating the RK4 tangent recursion step by step (with
         the post-impact correction's constant input δx₀ at its stages)."""
         nx, h, N = J.shape[-1], self.phase.h, self.phase.steps
+        wq, wv = wq[:, None], wv[:, None]
         I = np.eye(nx)
         Phi = np.eye(nx)
         Psi = np.zeros((len(acts), nx, nx))
