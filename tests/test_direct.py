@@ -358,3 +358,70 @@ def test_eigenvalue_picture_of_a_model_that_is_not_finite(tmp_path):
     labels = [t.get_text() for t in fig.legends[0].get_texts()] if fig.legends else \
         [t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()]
     assert any("no finite model" in t for t in labels), labels
+
+
+# -- the exp step on its smooth reduced form (bmi/nonsmooth.py ReducedExpStep) --
+
+@pytest.mark.parametrize("seed", range(3))
+def test_reduced_exp_objective_gradient_matches_central_differences(seed):
+    """Both parts of ∂ tr W_r (through Â and through r) and the step terms: a sign or a
+    missing term fails."""
+    from bipedctl.bmi.nonsmooth import ReducedExpStep
+
+    lin = MatrixPlant.random(7, 9, rho=1.2, seed=seed)(np.zeros(9))
+    rng = np.random.default_rng(seed)
+    dxi = 0.05 * rng.normal(size=9)
+    z = np.append(dxi, 1.3 * spectral_radius(lin.A_hat(dxi)))
+    f = lambda v: ReducedExpStep.objective(lin, 2.0, 1e-3, v)  # noqa: E731
+    np.testing.assert_allclose(f(z)[1], _central(lambda v: f(v)[0], z), rtol=1e-5, atol=1e-8)
+    below = z.copy()
+    below[-1] = 0.99 * spectral_radius(lin.A_hat(dxi))  # outside the domain r > ρ(Â)
+    assert f(below)[0] == np.inf
+
+
+@pytest.mark.parametrize("a, da, w", [(1.7, 0.8, 0.1), (1.2, -2.0, 5.0), (0.9, 0.3, 1.0)])
+def test_reduced_exp_step_tends_to_theorem_1(a, da, w):
+    """n = 1: as δ → 0 the step tends to the closed form (41), with an error of order √δ
+    (the bias DESIGN.md §3 measured for the Cholesky NLP's δ·trace W)."""
+    from bipedctl.bmi import theorem1_step
+    from bipedctl.bmi.nonsmooth import ReducedExpStep
+
+    lin = Linearization(np.array([[a]]), np.ones((1, 1)), np.ones((1, 1)), np.array([[[da]]]), np.zeros((1, 1, 1)))
+    exact = theorem1_step(a, da, w)
+    errors = [abs(ReducedExpStep(w=w, regularization=d).solve(lin).dxi[0] - exact) for d in (1e-6, 1e-10)]
+    assert errors[1] < 1e-5 * max(1.0, abs(exact)) and errors[1] < 0.05 * errors[0]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_reduced_exp_step_is_solved_and_carries_its_certificate(seed):
+    """On n = 17, p = 78 families the step ends where the gradient vanishes; (1 − µ)W − ÂWÂᵀ
+    = r²I with r = √(1 − µ) > ρ(Â) (the certificate of Lemma 1, exact) and W ⪰ I; at w = 5
+    its true step objective is within 10% of the Cholesky NLP's or lower."""
+    from bipedctl.bmi.nonsmooth import ReducedExpStep
+    from bipedctl.bmi.steps import ExpStepSolver
+
+    lin = MatrixPlant.random(17, 78, rho=1.15, seed=seed)(np.zeros(78))
+    solver = ReducedExpStep(w=5.0)
+    step = solver.solve(lin)
+    assert step.solver_success, step.solver_status
+    assert solver.last_gradient <= 1e-4 * max(1.0, abs(step.objective))
+    r = np.sqrt(1 - step.mu)
+    A = lin.A_hat(step.dxi)
+    assert r > step.rho_hat == pytest.approx(spectral_radius(A))
+    residual = (1 - step.mu) * step.W - A @ step.W @ A.T - r**2 * np.eye(17)
+    assert np.abs(residual).max() < 1e-9 * np.abs(step.W).max()
+    assert np.linalg.eigvalsh(step.W - np.eye(17)).min() > -1e-9
+    chol = ExpStepSolver(17, 78, w=5.0).solve(lin)
+    assert chol.solver_success
+    assert step.objective <= chol.objective + 0.1 * abs(chol.objective)
+
+
+def test_design_with_reduced_exp_steps_reaches_the_target():
+    from bipedctl.bmi import design_exp
+    from bipedctl.bmi.nonsmooth import ReducedExpStep
+
+    for seed in range(3):
+        p = MatrixPlant.random(17, 78, rho=1.7, seed=seed)
+        res = design_exp(p, np.zeros(78), w=5.0, max_iter=30, target_rho=0.65, solver=ReducedExpStep(w=5.0))
+        assert res.ok and res.final.spectral_radius < 0.65, (seed, res.reason)
+        assert all(r.solver_status.startswith("BFGS") for r in res.iterations)

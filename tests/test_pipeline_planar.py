@@ -134,6 +134,20 @@ def test_step_iterations_reach_every_step(tmp_path):
                              and r["solver_iterations"] == 2 for r in steps), (out, [r["solver_status"] for r in steps])
 
 
+def test_reduced_exp_steps_through_the_cli(tmp_path):
+    """`design exp --step reduced` designs the planar walk with every step solved (its
+    gradient zero), and the report records the step solver; a wrong --step is exit 2."""
+    res = runner.invoke(app, ["design", "exp", str(STUDY), "--step", "reduced", "--out", str(tmp_path / "r")])
+    assert res.exit_code == 0, res.output
+    report = json.loads((tmp_path / "r" / "report.json").read_text())
+    assert report["settings"]["step"] == "reduced" and report["final"]["spectral_radius"] < 1
+    assert report["iterations"] and all(r["solver_status"].startswith("BFGS")
+                                        and "gradient not zero" not in r["solver_status"]
+                                        for r in report["iterations"])
+    res = runner.invoke(app, ["design", "exp", str(STUDY), "--step", "newton", "--out", str(tmp_path / "bad")])
+    assert res.exit_code == 2 and "--step" in res.output and not (tmp_path / "bad").exists()
+
+
 def test_w_growth_widens_the_trust_region_through_the_cli(tmp_path):
     """The study's exp.w_growth reaches the design: from w = 0.01 the recorded w doubles after
     each full step (at w_growth 1 it stays 0.01), and the report lists the setting."""

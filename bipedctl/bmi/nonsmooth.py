@@ -1,16 +1,23 @@
-"""The exponential step solved directly: BFGS with a weak-Wolfe line search on the true step
-objective of the linearized model,
+"""BMI steps on reduced forms, drop-ins for the Cholesky NLPs of bipedctl.bmi.steps:
 
-    f(Δξ) = −w (1 − ρ(Â(Δξ))²) + ‖Δξ‖²,   Â(Δξ) = A + Σ_k Δξ_k ∂A/∂ξ_k,
+* :class:`NonsmoothExpStep`: BFGS with a weak-Wolfe line search on the true step objective of
+  the linearized model,
 
-the objective the Cholesky NLP of (25)-(28) bounds (Lemma 1: at the BMI's optimum
-√(1−µ*) = ρ(Â(Δξ*)) and η* = ‖Δξ*‖²). ρ is not smooth where the dominant eigenvalues
-coalesce, but it is differentiable almost everywhere, with
-∂|λ|/∂ξ_k = Re(λ̄/|λ| · uᴴ A_k v / uᴴ v) (u, v the left and right eigenvectors of the
-dominant λ); BFGS with a weak-Wolfe line search handles such functions where a strong-Wolfe
-search (scipy's) stops early (DESIGN.md §3, the nonsmooth baseline). It needs no
-certificate W and costs milliseconds on plain matrices, which keeps stacked multi-model
-plants (n = 20–40) tractable, where one Cholesky NLP step took minutes.
+      f(Δξ) = −w (1 − ρ(Â(Δξ))²) + ‖Δξ‖²,   Â(Δξ) = A + Σ_k Δξ_k ∂A/∂ξ_k,
+
+  the objective the Cholesky NLP of (25)-(28) bounds (Lemma 1: at the BMI's optimum
+  √(1−µ*) = ρ(Â(Δξ*)) and η* = ‖Δξ*‖²). ρ is not smooth where the dominant eigenvalues
+  coalesce, but it is differentiable almost everywhere, with
+  ∂|λ|/∂ξ_k = Re(λ̄/|λ| · uᴴ A_k v / uᴴ v) (u, v the left and right eigenvectors of the
+  dominant λ); BFGS with a weak-Wolfe line search handles such functions where a strong-Wolfe
+  search (scipy's) stops early (DESIGN.md §3, the nonsmooth baseline). It needs no
+  certificate W and costs milliseconds on plain matrices, which keeps stacked multi-model
+  plants (n = 20–40) tractable, where one Cholesky NLP step took minutes. Without the NLP's
+  bound on the certificate its steps land on strongly non-normal Â (3D default: H2 138
+  against 8.0).
+* :class:`ReducedExpStep`: the exponential step with W eliminated through a Lyapunov
+  equation, smooth, with the certificate's size as a regularizing barrier.
+* :class:`ReducedH2Step`: the H2 step (32)-(36) with P the Lyapunov Gramian.
 """
 
 from __future__ import annotations
@@ -73,6 +80,73 @@ class NonsmoothExpStep:
         no_certificate = np.full((lin.n, lin.n), np.nan)  # this step finds Δξ without a W
         return StepResult(x, 1 - rho_hat**2, float(x @ x), no_certificate, f"BFGS {status}", status == "converged", it,
                           time.perf_counter() - t0, rho_hat, float(fx))
+
+
+class ReducedExpStep:
+    """Drop-in for :class:`ExpStepSolver` in :func:`design_exp`: the exponential step (25)-(28)
+    on a smooth reduced form. For Δξ and r > ρ(Â(Δξ)) the Lyapunov solution
+
+        W_r = M W_r Mᵀ + I,   M = Â/r,
+
+    is a certificate with W_r ⪰ I and (1 − µ)W_r − ÂW_rÂᵀ = r²I ≻ 0 for µ = 1 − r², so the
+    step's feasible set is reached with the slack fixed to r²I and W eliminated:
+
+        min_{Δξ, r}  −w (1 − r²) + ‖Δξ‖² + δ w tr W_r.
+
+    δ w tr W_r plays the role of the Cholesky NLP's δ·trace W (it bounds the certificate where
+    the critical eigenvalues coalesce) and is a barrier besides: tr W_r → ∞ as r → ρ(Â)⁺.
+    The function is smooth inside (its gradient comes from the adjoint Lyapunov solution V =
+    MᵀVM + I: ∂ tr W_r/∂M = 2VMW_r), so BFGS ends where the gradient vanishes. On the 3D
+    default study's seven steps it reached the Cholesky NLP's true step objective or a lower
+    one (−3.17 against −1.75 for the first) in 0.09–1.05 s, where Ipopt took 55–531 iterations
+    and 0.6–7.2 s (issue: the NLP's optimum is degenerate, its W ill-conditioned)."""
+
+    def __init__(self, w: float = 0.1, regularization: float = 1e-5, max_iter: int = 3000,
+                 gtol: float = 1e-4) -> None:
+        self.w, self.regularization, self.max_iter, self.gtol = w, regularization, max_iter, gtol
+        self.last_gradient = float("nan")
+
+    @staticmethod
+    def objective(lin: Linearization, w: float, delta: float, z: np.ndarray) -> tuple[float, np.ndarray]:
+        """(f, ∇f) at z = (Δξ, r); inf outside r > ρ(Â(Δξ))."""
+        dxi, r = z[:-1], z[-1]
+        A_hat = lin.A_hat(dxi)
+        if not r > spectral_radius(A_hat):
+            return np.inf, np.zeros_like(z)
+        M = A_hat / r
+        W = solve_discrete_lyapunov(M, np.eye(lin.n))
+        V = solve_discrete_lyapunov(M.T, np.eye(lin.n))
+        G = 2 * V @ M @ W  # ∂ tr W_r / ∂M
+        g = np.empty_like(z)
+        g[:-1] = 2 * dxi + delta * w * np.tensordot(lin.dA, G, axes=([1, 2], [0, 1])) / r
+        g[-1] = 2 * w * r - delta * w * float(np.sum(G * A_hat)) / r**2
+        return -w * (1 - r**2) + float(dxi @ dxi) + delta * w * float(np.trace(W)), g
+
+    def solve(self, lin: Linearization, dxi0: np.ndarray | None = None, w: float | None = None,
+              scaled_regularization: bool = False) -> StepResult:
+        """The step at ``lin``; ``scaled_regularization`` scales δ by √(2n / tr W⁰) as
+        :meth:`ExpStepSolver.solve` does (W⁰ the start's certificate)."""
+        w = self.w if w is None else w
+        t0 = time.perf_counter()
+        x0 = np.zeros(lin.p) if dxi0 is None else np.asarray(dxi0, dtype=float)
+        r0 = max(1.05 * spectral_radius(lin.A_hat(x0)), 0.05)  # the Cholesky NLP's warm start
+        delta = self.regularization
+        if scaled_regularization:
+            delta *= np.sqrt(2 * lin.n / np.trace(solve_discrete_lyapunov(lin.A_hat(x0) / r0, np.eye(lin.n))))
+
+        def f(z):
+            return self.objective(lin, w, delta, z)
+
+        z, fz, status, it = bfgs(f, np.append(x0, r0), max_iter=self.max_iter, tol=1e-14)
+        status = status.replace(" (a local minimum of the nonsmooth objective)", "")  # f is smooth here
+        self.last_gradient = float(np.linalg.norm(f(z)[1]))
+        solved = bool(np.isfinite(fz) and self.last_gradient <= self.gtol * max(1.0, abs(fz)))
+        dxi, r = z[:-1], float(z[-1])
+        rho_hat = spectral_radius(lin.A_hat(dxi))
+        W = solve_discrete_lyapunov(lin.A_hat(dxi) / r, np.eye(lin.n))
+        return StepResult(dxi, 1 - r**2, float(dxi @ dxi), W,
+                          f"BFGS {status}" + ("" if solved else " (gradient not zero)"), solved, it,
+                          time.perf_counter() - t0, rho_hat, -w * (1 - rho_hat**2) + float(dxi @ dxi))
 
 
 class ReducedH2Step:

@@ -21,7 +21,7 @@ from bipedctl.bmi.iterate import (
     design_h2_rounds,
 )
 from bipedctl.bmi.linear import eigenvalues, h2_norm, spectral_radius
-from bipedctl.bmi.nonsmooth import NonsmoothExpStep, ReducedH2Step
+from bipedctl.bmi.nonsmooth import NonsmoothExpStep, ReducedExpStep, ReducedH2Step
 from bipedctl.cli.analyze import OutOpt, StudyArg, eigen_table
 from bipedctl.cli.common import console, handles_bad_input, write_atomic, write_json, write_page
 from bipedctl.cli.study import Study
@@ -167,7 +167,8 @@ def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, override
             res, direct = design_direct(plant, xi0, "exp", max_iter=cfg.bfgs_iterations, target_rho=cfg.target_rho,
                                         scale=scale, on_iteration=on_iteration)
         else:
-            solver = NonsmoothExpStep(w=cfg.w) if cfg.step == "nonsmooth" else None
+            solver = {"nonsmooth": NonsmoothExpStep, "reduced": ReducedExpStep}.get(cfg.step)
+            solver = solver(w=cfg.w) if solver else None
             res = design_exp(plant, xi0, w=cfg.w, mode="relaxed" if solver else cfg.step,
                              max_iter=cfg.max_iter, target_rho=cfg.target_rho, on_iteration=on_iteration,
                              history=list(history), scale=scale, certify=certifier, solver=solver,
@@ -246,16 +247,17 @@ def exp(study: StudyArg = None, out: OutOpt = Path("out/design-exp"),
         w: Annotated[float | None, typer.Option(help="Weight w of µ in (25).")] = None,
         max_iter: Annotated[int | None, typer.Option("--max-iter")] = None,
         target_rho: Annotated[float | None, typer.Option("--target-rho")] = None,
-        step: Annotated[str | None, typer.Option(help="'relaxed' (µ free), 'paper' (µ > 0) or 'nonsmooth' "
-                                                     "(BFGS on the step objective).")] = None,
+        step: Annotated[str | None, typer.Option(help="'relaxed' (µ free), 'paper' (µ > 0), 'nonsmooth' "
+                                                     "(BFGS on the step objective) or 'reduced' (BFGS on "
+                                                     "the smooth step with W a Lyapunov solution).")] = None,
         method: MethodOpt = None,
         controller: Annotated[Path | None, typer.Option(help="Start from this controller.")] = None,
         resume: Annotated[bool, typer.Option(help="Continue from DIR/checkpoint.json.")] = False,
         certify: Annotated[bool, typer.Option(help="Evaluate Theorem 2's condition (42) at each iterate.")] = False,
 ) -> None:
     """Exponential stabilization (Section IV): iterate until ρ(A(ξ)) < target."""
-    if step not in (None, "relaxed", "paper", "nonsmooth"):
-        raise ConfigError("--step", "", "expected 'relaxed', 'paper' or 'nonsmooth'")
+    if step not in (None, "relaxed", "paper", "nonsmooth", "reduced"):
+        raise ConfigError("--step", "", "expected 'relaxed', 'paper', 'nonsmooth' or 'reduced'")
     _check_method(method)
     run_design("exp", study, out, controller, {"w": w, "max_iter": max_iter, "target_rho": target_rho,
                                          "step": step, "method": method}, resume, certify)

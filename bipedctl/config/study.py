@@ -18,9 +18,10 @@ class ExpDesign(Strict):
     w: PositiveFloat = 0.1
     max_iter: PositiveInt = 10
     target_rho: PositiveFloat = 1.0
-    # the step solver: the Cholesky NLP of (25)-(28) ("relaxed": µ free; "paper": µ > 0) or
-    # BFGS on the linearized model's true step objective ("nonsmooth", bmi/nonsmooth.py)
-    step: Literal["relaxed", "paper", "nonsmooth"] = "relaxed"
+    # the step solver: the Cholesky NLP of (25)-(28) ("relaxed": µ free; "paper": µ > 0),
+    # BFGS on the linearized model's true step objective ("nonsmooth"), or BFGS on the smooth
+    # reduced step with W the Lyapunov certificate of Â/r ("reduced"; bmi/nonsmooth.py)
+    step: Literal["relaxed", "paper", "nonsmooth", "reduced"] = "relaxed"
     across_models: bool = False  # stack the design_models' measured stride maps (one ξ, one margin)
     # "bmi": the iteration (29) of BMI steps; "bfgs": BFGS on ρ(A(ξ)) itself (bmi/direct.py)
     method: Literal["bmi", "bfgs"] = "bmi"
