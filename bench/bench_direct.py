@@ -6,8 +6,10 @@ figures and writes results/bench_direct.json.
 
 Matrix families are built here (not with MatrixPlant.random): ρ(A0) = 1.7, A_k ~ N(0, 0.1²)
 dense, a quadratic term 0.02 ξ_k² Q_k, start ξ⁰ = 0. For each method: seconds and plant
-evaluations until ρ < 0.9 and < 0.65, the minimum ρ found, and the H2 reduction from the
-same stable start under ρ ≤ 0.9. The 3D rows use the default study's plant (0.16 s per
+evaluations until ρ < 0.9 and < 0.65 (the BMI iteration with the Cholesky NLP steps and with
+the reduced steps of bmi/nonsmooth.py: also its slowest step and the steps not solved), the
+minimum ρ found, and the H2 reduction from the
+same stable start under ρ ≤ 0.9. The 3D rows use the default study's plant (0.053 s per
 evaluation) and, for H2, its shipped exp design as the start.
 """
 
@@ -23,6 +25,7 @@ import numpy as np
 from bipedctl.bmi import design_exp, design_h2
 from bipedctl.bmi.direct import design_direct
 from bipedctl.bmi.linear import h2_norm, spectral_radius
+from bipedctl.bmi.nonsmooth import ReducedExpStep, ReducedH2Step
 from bipedctl.bmi.plants import MatrixPlant
 
 
@@ -46,6 +49,10 @@ class Counted:
         return {"seconds": round(self.trace[k][0], 3), "evaluations": k + 1}
 
 
+def _solved(status: str) -> bool:
+    return status.startswith("Solve_Succeeded") or (status.startswith("BFGS") and "not zero" not in status)
+
+
 def family(n: int, p: int, seed: int) -> MatrixPlant:
     rng = np.random.default_rng(1000 + seed)
     A0 = rng.normal(size=(n, n))
@@ -57,16 +64,21 @@ def family(n: int, p: int, seed: int) -> MatrixPlant:
 
 def exp_runs(plant, xi0, scale=None, bmi_w: float = 5.0, min_iter: int = 1000, bfgs_iter: int = 2000) -> dict:
     out = {}
-    for name in ("bmi", "bfgs"):
+    for name in ("bmi", "bmi_reduced", "bfgs"):
         c = Counted(plant)
         t0 = time.perf_counter()
-        if name == "bmi":
-            res = design_exp(c, xi0, w=bmi_w, max_iter=30, target_rho=0.65, scale=scale)
+        if name.startswith("bmi"):
+            res = design_exp(c, xi0, w=bmi_w, max_iter=30, target_rho=0.65, scale=scale,
+                             solver=ReducedExpStep(w=bmi_w) if name == "bmi_reduced" else None)
+            steps = [r.bmi_seconds for r in res.iterations]
         else:
             res, _ = design_direct(c, xi0, "exp", target_rho=0.65, max_iter=bfgs_iter, scale=scale)
         out[name] = {"to_0.9": c.first_below(0.9), "to_0.65": c.first_below(0.65),
                      "final_rho": res.final.spectral_radius, "seconds": round(time.perf_counter() - t0, 3),
                      "evaluations": len(c.trace), "status": res.status}
+        if name.startswith("bmi"):  # the slowest step, and the steps not solved (Ipopt's cap, or a gradient)
+            out[name] |= {"slowest_step": round(max(steps, default=0.0), 3),
+                          "unsolved_steps": sum(not _solved(r.solver_status) for r in res.iterations)}
     c = Counted(plant)
     t0 = time.perf_counter()
     res, cert = design_direct(c, xi0, "exp", max_iter=min_iter, scale=scale)
@@ -79,11 +91,12 @@ def h2_runs(plant, xi_stable, scale=None, bmi_iter: int = 8, bfgs_iter: int = 30
     lin = plant(xi_stable)
     h0 = h2_norm(lin.A, lin.B, lin.C)
     out = {"start_h2": h0, "start_rho": spectral_radius(lin.A)}
-    for name in ("bmi", "bfgs", "bfgs_barrier"):  # barrier: h2.barrier = 1e-3 (a log barrier on ρ < 0.9)
+    for name in ("bmi", "bmi_reduced", "bfgs", "bfgs_barrier"):  # barrier: h2.barrier = 1e-3 (on ρ < 0.9)
         c = Counted(plant)
         t0 = time.perf_counter()
-        if name == "bmi":
-            res = design_h2(c, xi_stable, w=0.1, max_iter=bmi_iter, max_rho=0.9, scale=scale)
+        if name.startswith("bmi"):
+            res = design_h2(c, xi_stable, w=0.1, max_iter=bmi_iter, max_rho=0.9, scale=scale,
+                            solver=ReducedH2Step(w=0.1, max_rho=0.9) if name == "bmi_reduced" else None)
         else:
             res, _ = design_direct(c, xi_stable, "h2", max_rho=0.9, max_iter=bfgs_iter, scale=scale,
                                    barrier=1e-3 if name == "bfgs_barrier" else 0.0)
@@ -104,9 +117,12 @@ def matrices() -> list[dict]:
             row["h2"] = h2_runs(plant, stable, bmi_iter=h2_iter)
             rows.append(row)
             e, h = row["exp"], row["h2"]
-            print(f"n {n:2d} p {p:3d} #{seed}: to 0.65 BMI {e['bmi']['to_0.65']} BFGS {e['bfgs']['to_0.65']}; "
+            print(f"n {n:2d} p {p:3d} #{seed}: to 0.65 BMI {e['bmi']['to_0.65']} (slowest step "
+                  f"{e['bmi']['slowest_step']} s), reduced steps {e['bmi_reduced']['to_0.65']} (slowest "
+                  f"{e['bmi_reduced']['slowest_step']} s), BFGS {e['bfgs']['to_0.65']}; "
                   f"min ρ BFGS {e['bfgs_minimum']['rho']:.3f} (BMI stopped at {e['bmi']['final_rho']:.3f}); "
-                  f"H2 −{100 * h['bmi']['reduction']:.0f}% BMI ({h['bmi']['seconds']} s) vs "
+                  f"H2 −{100 * h['bmi']['reduction']:.0f}% BMI ({h['bmi']['seconds']} s), "
+                  f"−{100 * h['bmi_reduced']['reduction']:.0f}% reduced steps ({h['bmi_reduced']['seconds']} s) vs "
                   f"−{100 * h['bfgs']['reduction']:.0f}% BFGS ({h['bfgs']['seconds']} s), "
                   f"−{100 * h['bfgs_barrier']['reduction']:.0f}% with the barrier ({h['bfgs_barrier']['seconds']} s)",
                   flush=True)
@@ -122,14 +138,17 @@ def robot_3d() -> dict:
     plant = st.plant(orbit)
     scale = st.layout.parameter_scale[plant.free]
     xi0 = st.layout.xi0
-    exp = exp_runs(plant, xi0, scale, min_iter=300, bfgs_iter=300)  # at 0.16 s per evaluation
-    print(f"3D exp: to 0.65 BMI {exp['bmi']['to_0.65']}, BFGS {exp['bfgs']['to_0.65']}; "
+    exp = exp_runs(plant, xi0, scale, min_iter=300, bfgs_iter=300)
+    print(f"3D exp: to 0.65 BMI {exp['bmi']['to_0.65']}, reduced steps {exp['bmi_reduced']['to_0.65']}, "
+          f"BFGS {exp['bfgs']['to_0.65']}; "
           f"to 0.9 BMI {exp['bmi']['to_0.9']}, BFGS {exp['bfgs']['to_0.9']}; BFGS min ρ "
           f"{exp['bfgs_minimum']['rho']:.3f} in {exp['bfgs_minimum']['seconds']} s", flush=True)
     shipped = Study.open(config_path("studies", "biped3d-exp"), Path("results/biped3d-exp/controller.yaml"))
     h2 = h2_runs(plant, shipped.layout.xi0, scale)
     print(f"3D H2 from the shipped exp design ({h2['start_h2']:.3f}): BMI −{100 * h2['bmi']['reduction']:.0f}% "
-          f"in {h2['bmi']['seconds']} s (ρ {h2['bmi']['rho']:.3f}), BFGS −{100 * h2['bfgs']['reduction']:.0f}% "
+          f"in {h2['bmi']['seconds']} s (ρ {h2['bmi']['rho']:.3f}), reduced steps "
+          f"−{100 * h2['bmi_reduced']['reduction']:.0f}% in {h2['bmi_reduced']['seconds']} s "
+          f"(ρ {h2['bmi_reduced']['rho']:.3f}), BFGS −{100 * h2['bfgs']['reduction']:.0f}% "
           f"in {h2['bfgs']['seconds']} s (ρ {h2['bfgs']['rho']:.3f}), with the barrier "
           f"−{100 * h2['bfgs_barrier']['reduction']:.0f}% in {h2['bfgs_barrier']['seconds']} s "
           f"(ρ {h2['bfgs_barrier']['rho']:.3f})", flush=True)

@@ -140,7 +140,9 @@ class ReducedExpStep:
         z, fz, status, it = bfgs(f, np.append(x0, r0), max_iter=self.max_iter, tol=1e-14)
         status = status.replace(" (a local minimum of the nonsmooth objective)", "")  # f is smooth here
         self.last_gradient = float(np.linalg.norm(f(z)[1]))
-        solved = bool(np.isfinite(fz) and self.last_gradient <= self.gtol * max(1.0, abs(fz)))
+        # relative to the objective's own scale, w (its µ term spans w): where the certificate
+        # is large, f is known to ~1e-9 and BFGS stops where no decrease is measurable
+        solved = bool(np.isfinite(fz) and self.last_gradient <= self.gtol * max(1.0, abs(fz), w))
         dxi, r = z[:-1], float(z[-1])
         rho_hat = spectral_radius(lin.A_hat(dxi))
         W = solve_discrete_lyapunov(lin.A_hat(dxi) / r, np.eye(lin.n))
