@@ -319,3 +319,24 @@ def test_a_stacked_design_from_a_falling_start_ends_with_its_reason(tmp_path):
     res = CliRunner().invoke(app, ["design", "exp", str(study), "--out", str(tmp_path / "d")])
     assert res.exit_code == 1 and "not finite" in res.output, res.output
     assert "Traceback" not in res.output
+
+
+def test_a_cycle_beyond_the_first_search_is_found_where_the_walk_settles(planar_plant, study):
+    """A contracting map (x ↦ x_c + (x − x_c)/2) whose cycle x_c sits 0.05 from x* in the chart:
+    with the Newton search off, the search from x* leaves a residual of 0.025, above
+    ``accept``, and the model stays unusable; walking ``settle`` strides first lands on the
+    cycle, where the measured model is the map's own Jacobian (ρ 1/2)."""
+    xi = study.layout.xi0
+    U, d, _ = planar_plant.balanced_chart()
+    x_c = planar_plant.x_star + 0.05 * U[:, 0] * d[0]
+
+    def strides(x_xi, states):
+        return [x_c + 0.5 * (x - x_c) for x in states]
+
+    off = MeasuredPlant(planar_plant, strides, step=1e-4, modes=None, newton=0, settle=0)
+    assert np.isnan(off(xi).A).all() and off.last.residual > off.accept, off.last
+    mp = MeasuredPlant(planar_plant, strides, step=1e-4, modes=None, newton=0, settle=40)
+    got = mp(xi)
+    assert mp.last.residual < 1e-9 and mp.last.distance == pytest.approx(0.05, rel=1e-6), mp.last
+    np.testing.assert_allclose(got.A, 0.5 * np.eye(got.n), atol=1e-8)
+    assert np.abs(mp.fixed_point - x_c).max() < 1e-10

@@ -61,6 +61,9 @@ class MeasuredPlant:
     newton: int = 6
     tol: float = 1e-6
     accept: float = 2e-2  # largest fixed-point residual (balanced chart) whose A_j is used
+    # where the first search from x* fails: walk this many strides from x* and search again
+    # from where the walk is (0: never)
+    settle: int = 12
     last: FixedPointReport | None = None
     _x_ref: np.ndarray | None = None
     _cache: dict = field(default_factory=dict)
@@ -92,13 +95,36 @@ class MeasuredPlant:
         if key in self._cache:
             return self._cache[key][0]
         lin = self.rigid(xi)
+        first = self._x_ref is None
+        x_ref, J, rep = self._search(xi, self.rigid.x_star if first else self._x_ref)
+        if first and rep.residual > self.accept and self.settle:
+            # a cycle far from x* (3.8° of yaw and −3.4° of roll on compliant ground at k = 1e8)
+            # is beyond the chord iteration from x*, but a stable one is where the walk settles
+            x, walked = self.rigid.x_star, 0
+            for _ in range(self.settle):
+                (y,) = self.strides(xi, [x])
+                if y is None:
+                    break
+                x, walked = y, walked + 1
+            if walked == self.settle:
+                x2, J2, rep2 = self._search(xi, x)
+                rep2.strides += rep.strides + walked
+                if rep2.residual < rep.residual:
+                    x_ref, J, rep = x2, J2, rep2
+        if J is not None:
+            self._x_ref = x_ref
+        return self._store(key, lin, J if rep.residual <= self.accept else None, rep)
+
+    def _search(self, xi: np.ndarray, x_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray | None, FixedPointReport]:
+        """The damped chord-Newton search for P_j(x) = x from ``x_ref``: (the point reached,
+        the FD Jacobian there, the report)."""
         U, d, _ = self.rigid.balanced_chart()
-        x_ref = (self._x_ref if self._x_ref is not None else self.rigid.x_star).copy()
+        x_ref = x_ref.copy()
         z = np.zeros(U.shape[1])
         g, J = self._jacobian(xi, x_ref, z, U, d)
         strides, it = 2 * len(z) + 1, 0
         if g is None:
-            return self._store(key, lin, None, FixedPointReport(np.inf, np.nan, 0, strides, np.inf))
+            return x_ref, None, FixedPointReport(np.inf, np.nan, 0, strides, np.inf)
         r = g - z
         for it in range(1, self.newton + 1):  # noqa: B007  damped Newton (chord: the Jacobian is kept)
             if np.linalg.norm(r) < self.tol:
@@ -122,10 +148,9 @@ class MeasuredPlant:
             strides += 2 * len(z) + 1
             if g is not None:
                 J, r = J2, g - z
-        self._x_ref = x_ref + U @ (d * z)
-        dist = float(np.linalg.norm(self.rigid.chart_coordinates(self._x_ref - self.rigid.x_star)))
-        rep = FixedPointReport(float(np.linalg.norm(r)), dist, it, strides, spectral_radius(J))
-        return self._store(key, lin, J if rep.residual <= self.accept else None, rep)
+        x_ref = x_ref + U @ (d * z)
+        dist = float(np.linalg.norm(self.rigid.chart_coordinates(x_ref - self.rigid.x_star)))
+        return x_ref, J, FixedPointReport(float(np.linalg.norm(r)), dist, it, strides, spectral_radius(J))
 
     @property
     def fixed_point(self) -> np.ndarray | None:
