@@ -96,10 +96,11 @@ class ReducedExpStep:
     δ w tr W_r plays the role of the Cholesky NLP's δ·trace W (it bounds the certificate where
     the critical eigenvalues coalesce) and is a barrier besides: tr W_r → ∞ as r → ρ(Â)⁺.
     The function is smooth inside (its gradient comes from the adjoint Lyapunov solution V =
-    MᵀVM + I: ∂ tr W_r/∂M = 2VMW_r), so BFGS ends where the gradient vanishes. On the 3D
-    default study's seven steps it reached the Cholesky NLP's true step objective or a lower
-    one (−3.17 against −1.75 for the first) in 0.09–1.05 s, where Ipopt took 55–531 iterations
-    and 0.6–7.2 s (issue: the NLP's optimum is degenerate, its W ill-conditioned)."""
+    MᵀVM + I: ∂ tr W_r/∂M = 2VMW_r), so BFGS ends where the gradient vanishes. On six of the
+    3D default study's seven steps it reached the Cholesky NLP's true step objective or a lower
+    one (−3.17 against −1.75 for the first; the seventh −2.11 against −2.18) in 0.09–1.05 s,
+    where Ipopt took 55–531 iterations and 0.6–7.2 s (the NLP's optimum is degenerate for its
+    Cholesky factors, its W ill-conditioned: results/README.md)."""
 
     def __init__(self, w: float = 0.1, regularization: float = 1e-5, max_iter: int = 3000,
                  gtol: float = 1e-4) -> None:

@@ -9,7 +9,8 @@ allows: finite differences of the simulator's own stride map around its own fixe
   of S (x = x_ref + U D z; the result projected along the rigid orbit's end velocity, as
   the rigid A is), so that A_j and the rigid A are blocks of one stacked plant.
 * x*_j(ξ) by a damped Newton iteration on z ↦ P_j(z) − z with that Jacobian, warm-started
-  from the previous ξ's fixed point.
+  from the previous ξ's fixed point; the first time, from x* and, where that fails, from
+  where a walk of ``settle`` strides from x* ends (a stable cycle far from x*).
 * The sensitivities are the rigid plant's: ∂A_j/∂ξ_k ≈ ∂A/∂ξ_k (the soft map differs from
   the rigid one mostly at the touchdown, which ξ hardly affects; the single-support flows
   that ξ acts on are the same). The BMI judges every step by the *measured* A_j at the new
