@@ -99,9 +99,10 @@ Objective = Callable[[np.ndarray], tuple[float, np.ndarray]]
 
 def bfgs(f: Objective, x0: np.ndarray, *, max_iter: int, stop: Callable[[np.ndarray, float], bool] | None = None,
          tol: float = 1e-10, on_iteration: Callable[[int, np.ndarray, float, float], None] | None = None,
-         ) -> tuple[np.ndarray, float, str, int]:
+         smooth: bool = False) -> tuple[np.ndarray, float, str, int]:
     """Minimize f (value, gradient) from x0 by BFGS with :func:`weak_wolfe`; the inverse
     Hessian restarts from a scaled identity when the direction stops descending (a kink).
+    ``smooth``: f is smooth, so a failed line search is not read as a nonsmooth minimum.
     Returns (x, f(x), status, iterations)."""
     x = np.asarray(x0, dtype=float).copy()
     fx, gx = f(x)
@@ -116,7 +117,8 @@ def bfgs(f: Objective, x0: np.ndarray, *, max_iter: int, stop: Callable[[np.ndar
             d = -H @ gx
         found = weak_wolfe(f, x, fx, gx, d)
         if found is None:
-            return x, fx, "line search failed (a local minimum of the nonsmooth objective)", it - 1
+            why = "" if smooth else " (a local minimum of the nonsmooth objective)"
+            return x, fx, "line search failed" + why, it - 1
         t, fn, gn = found
         s, y = t * d, gn - gx
         x, gain, fx, gx = x + s, fx - fn, fn, gn

@@ -138,8 +138,7 @@ class ReducedExpStep:
         def f(z):
             return self.objective(lin, w, delta, z)
 
-        z, fz, status, it = bfgs(f, np.append(x0, r0), max_iter=self.max_iter, tol=1e-14)
-        status = status.replace(" (a local minimum of the nonsmooth objective)", "")  # f is smooth here
+        z, fz, status, it = bfgs(f, np.append(x0, r0), max_iter=self.max_iter, tol=1e-14, smooth=True)
         self.last_gradient = float(np.linalg.norm(f(z)[1]))
         # relative to the objective's own scale, w (its µ term spans w): where the certificate
         # is large, f is known to ~1e-9 and BFGS stops where no decrease is measurable

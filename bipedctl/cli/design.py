@@ -6,7 +6,7 @@ import json
 import math
 import time
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, get_args
 
 import numpy as np
 import typer
@@ -26,6 +26,7 @@ from bipedctl.cli.analyze import OutOpt, StudyArg, eigen_table
 from bipedctl.cli.common import console, handles_bad_input, write_atomic, write_json, write_page
 from bipedctl.cli.study import Study
 from bipedctl.config.errors import ConfigError
+from bipedctl.config.study import ExpDesign, H2Design
 from bipedctl.control.layout import controller_yaml
 from bipedctl.model.legs import RobotScale
 from bipedctl.poincare.measured import MatchedChannels, touchdown_mismatch
@@ -167,8 +168,8 @@ def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, override
             res, direct = design_direct(plant, xi0, "exp", max_iter=cfg.bfgs_iterations, target_rho=cfg.target_rho,
                                         scale=scale, on_iteration=on_iteration)
         else:
-            solver = {"nonsmooth": NonsmoothExpStep, "reduced": ReducedExpStep}.get(cfg.step)
-            solver = solver(w=cfg.w) if solver else None
+            step_solver = {"nonsmooth": NonsmoothExpStep, "reduced": ReducedExpStep}.get(cfg.step)
+            solver = step_solver(w=cfg.w) if step_solver else None
             res = design_exp(plant, xi0, w=cfg.w, mode="relaxed" if solver else cfg.step,
                              max_iter=cfg.max_iter, target_rho=cfg.target_rho, on_iteration=on_iteration,
                              history=list(history), scale=scale, certify=certifier, solver=solver,
@@ -236,6 +237,14 @@ MethodOpt = Annotated[str | None, typer.Option(
     help="'bmi' (the iteration of BMI steps) or 'bfgs' (BFGS on the real ρ or H2 norm).")]
 
 
+def _check_step(step: str | None, design: type) -> None:
+    """--step must be one of the study schema's step solvers (``design.step``)."""
+    choices = get_args(design.model_fields["step"].annotation)
+    if step is not None and step not in choices:
+        quoted = [f"'{c}'" for c in choices]
+        raise ConfigError("--step", "", f"expected {', '.join(quoted[:-1])} or {quoted[-1]}")
+
+
 def _check_method(method: str | None) -> None:
     if method not in (None, "bmi", "bfgs"):
         raise ConfigError("--method", "", "expected 'bmi' or 'bfgs'")
@@ -256,8 +265,7 @@ def exp(study: StudyArg = None, out: OutOpt = Path("out/design-exp"),
         certify: Annotated[bool, typer.Option(help="Evaluate Theorem 2's condition (42) at each iterate.")] = False,
 ) -> None:
     """Exponential stabilization (Section IV): iterate until ρ(A(ξ)) < target."""
-    if step not in (None, "relaxed", "paper", "nonsmooth", "reduced"):
-        raise ConfigError("--step", "", "expected 'relaxed', 'paper', 'nonsmooth' or 'reduced'")
+    _check_step(step, ExpDesign)
     _check_method(method)
     run_design("exp", study, out, controller, {"w": w, "max_iter": max_iter, "target_rho": target_rho,
                                          "step": step, "method": method}, resume, certify)
@@ -283,7 +291,6 @@ def h2(study: StudyArg = None, out: OutOpt = Path("out/design-h2"),
     _check_method(method)
     if max_rho is not None and not 0 < max_rho <= 1:
         raise ConfigError("--max-rho", "", "expected a number in (0, 1]")
-    if step not in (None, "cholesky", "reduced"):
-        raise ConfigError("--step", "", "expected 'cholesky' or 'reduced'")
+    _check_step(step, H2Design)
     run_design("h2", study, out, ctrl, {"w": w, "max_iter": max_iter, "method": method, "max_rho": max_rho,
                                         "step": step}, resume, certify)
