@@ -66,7 +66,8 @@ def make_simulator(st: Study, orbit, xi, model: str = "rigid", contact=None, ste
         return MujocoSimulator(plant, orbit, st.layout, xi, contact)
     friction = load_gait(st.paths["gait"]).friction
     return RigidSimulator(plant, orbit, st.layout, xi, friction=friction, torque_limit=torque_limit,
-                          compile=steps >= 40 and robot is None)  # compiling pays off from ~40 steps
+                          compile=steps >= 40 and robot is None,  # compiling pays off from ~40 steps
+                          law_model=st.model)
 
 
 def _setup(study: Path | None, controller: Path | None, model: str = "rigid", contact: Path | None = None,

@@ -12,6 +12,7 @@ from bipedctl.cli.common import console
 from bipedctl.config.errors import ConfigError
 from bipedctl.config.loader import spec_hash
 from bipedctl.config.study import StudySpec, load_study
+from bipedctl.control.guard import orbit_slack
 from bipedctl.control.layout import ControllerLayout, load_controller
 from bipedctl.gait import load_gait
 from bipedctl.gait.orbit import Orbit
@@ -51,6 +52,7 @@ class Study:
         until |hλ| ≤ ``RK4_REACH`` (issue: high gains on a small robot)."""
         orbit = obtain_orbit(self.model, self.paths["robot"], self.paths["gait"],
                              self.paths.get("orbit"), log=log)
+        self._check_guard(orbit)
         check = self.plant(orbit).grid_check(self.layout.xi0)
         if check["ok"]:
             return orbit
@@ -65,6 +67,18 @@ class Study:
             log(f"the gains' fastest mode needs |hλ| = {check['fastest']:.3g} (RK4 amplifies it "
                 f"{check['amplification']:.3g}×): refining the orbit {factor}× finer")
         return refined_orbit(self.model, orbit, factor)
+
+    def _check_guard(self, orbit: Orbit) -> None:
+        """The contact guard must be inactive along the orbit, or the law would change it."""
+        guard = self.layout.spec.contact_guard
+        if guard is None:
+            return
+        slack, stance, where = orbit_slack(self.model, orbit, guard.normal_force, guard.friction)
+        if slack <= 0:
+            raise ConfigError(str(self.paths.get("controller", "controller")), "contact_guard",
+                              f"the orbit itself breaks the guard's contact conditions (by {-slack:.3g} "
+                              f"m g in stance {stance} at {where:.0%} of its θ range): lower normal_force "
+                              "or raise friction")
 
     def orbit_or_exit(self) -> Orbit:
         """The orbit, or a clear message and exit status 1 when the gait cannot be designed."""

@@ -54,6 +54,15 @@ class SubsystemController(Strict):
     phases: dict[Literal["R", "L"], PhaseBlocks] = {}
 
 
+class ContactGuard(Strict):
+    """The contact guard (bipedctl.control.guard): the law's torque is moved, where needed, so
+    that the stance foot's ground reaction keeps F_z ≥ ``normal_force`` · m g and
+    |F_x|, |F_y| ≤ ``friction`` · F_z. It must hold along the orbit with room to spare."""
+
+    normal_force: float = Field(0.1, gt=0, lt=1)  # a fraction of the robot's weight
+    friction: PositiveFloat = 0.5  # the friction ratio (pyramid faces) the law keeps below
+
+
 class ControllerSpec(Strict):
     family: Literal["output_pd", "state_feedback"] = "output_pd"
     # output_pd: the PD gains; state_feedback: the initial K_i1. None: the shipped human biped's
@@ -65,6 +74,8 @@ class ControllerSpec(Strict):
     # rates the phase starts with are blended out of y (a post-impact correction, as in
     # HZD practice on MABEL and ATRIAS); None: the paper's law, which tracks them at once
     impact_correction: float | None = Field(None, gt=0, le=0.8)
+    # the contact guard (bipedctl.control.guard); None: the paper's law, blind to the contact
+    contact_guard: ContactGuard | None = None
 
     @model_validator(mode="after")
     def _correction_needs_outputs(self) -> ControllerSpec:

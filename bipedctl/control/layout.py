@@ -245,6 +245,6 @@ def controller_yaml(layout: ControllerLayout, xi: np.ndarray) -> str:
         given = sub.model_dump(include={"coordinates", "actuators", "global_variables", "free"},
                                exclude_none=True)
         subs[name] = {**given, "free_phases": list(sub.free_phases), "phases": phases}
-    extra = {} if layout.spec.impact_correction is None else {"impact_correction": layout.spec.impact_correction}
+    extra = layout.spec.model_dump(include={"impact_correction", "contact_guard"}, exclude_none=True)
     return yaml.safe_dump({"family": layout.spec.family, "kp": layout.spec.kp,
                            "kd": layout.spec.kd, **extra, "subsystems": subs}, sort_keys=False)

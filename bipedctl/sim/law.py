@@ -8,6 +8,7 @@ import numpy as np
 from scipy.interpolate import BPoly
 
 from bipedctl.control.correction import correction_span, offsets
+from bipedctl.control.guard import ground_force_affine, guarded
 from bipedctl.control.layout import ControllerLayout
 from bipedctl.gait.flow import bezier
 from bipedctl.gait.orbit import Orbit
@@ -92,6 +93,11 @@ class PhaseLaw:
         # the post-impact correction's offsets of e and ė (bipedctl.control.correction)
         e_c, ed_c = cs.MX.sym("e_c", n + ng), cs.MX.sym("ed_c", n + ng)
         u = u_ff - Kq @ (e - e_c) - Kv @ (ed - ed_c)
+        guard = layout.spec.contact_guard
+        if guard is not None:  # the whole state's ground reaction (bipedctl.control.guard)
+            F0, G = ground_force_affine(model.pinned(stance), model.input_matrix, q, v)
+            weight = model.total_mass * model.spec.gravity
+            u = guarded(u, F0, G, guard.normal_force * weight, guard.friction)
         if torque_limit is not None:
             lim = cs.DM(np.broadcast_to(np.asarray(torque_limit, dtype=float), (len(model.actuators),)))
             u = cs.fmin(cs.fmax(u, -lim), lim)

@@ -81,13 +81,15 @@ class RigidSimulator:
 
     def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout, xi: np.ndarray,
                  friction: float = 0.6, min_hip_height: float | None = None, rtol: float = 1e-8,
-                 compile: bool = False, torque_limit: float | None = None) -> None:
+                 compile: bool = False, torque_limit: float | None = None,
+                 law_model: RobotModel | None = None) -> None:
         """``compile`` generates and compiles C for the closed-loop dynamics (about 3 s per
         phase with gcc -O1 the first time, cached after; 4× faster evaluations: worth it
         for long runs). ``min_hip_height`` defaults to :func:`hip_height_limit`;
-        ``torque_limit`` saturates the law (see PhaseLaw)."""
+        ``torque_limit`` saturates the law (see PhaseLaw). ``law_model`` is the model the law
+        is built on, when it is not the simulated one (model mismatch: the design's robot)."""
         self.model, self.orbit, self.friction = model, orbit, friction
-        self.laws = {s: PhaseLaw(model, orbit, layout, s, xi, torque_limit) for s in ("R", "L")}
+        self.laws = {s: PhaseLaw(law_model or model, orbit, layout, s, xi, torque_limit) for s in ("R", "L")}
         self.rtol = rtol
         # a step takes a few thousand evaluations; a stiff, failing one once ran for 30 min
         self.max_evaluations = 200_000
