@@ -81,3 +81,24 @@ def test_default_gains_follow_the_robot_and_human_gains_on_a_small_robot_exit_2(
     res = CliRunner().invoke(app, ["analyze", str(tmp_path / "study.yaml"), "--out", str(tmp_path / "o")])
     assert res.exit_code == 2 and "lower the gains" in res.output and "Traceback" not in res.output, res.output
     assert not (tmp_path / "o").exists()
+
+
+def test_stage_data_is_cached_beside_the_orbit(study, orbit, cache, rng):
+    """A second plant of the same (robot, orbit, law) reads the stage data from the cache:
+    the same Jacobians bit for bit; another robot spec is another key."""
+    import time
+
+    from bipedctl.poincare import PoincarePlant
+    from bipedctl.poincare.stride import _stage_key
+
+    xi = study.layout.xi0 + 0.1 * rng.normal(size=study.layout.xi0.shape)
+    first = PoincarePlant(study.model, orbit, study.layout)  # built, or cached by the session's plant
+    t0 = time.perf_counter()
+    second = PoincarePlant(study.model, orbit, study.layout)
+    assert time.perf_counter() - t0 < 1.0
+    for a, b in zip(first.full_jacobians(xi), second.full_jacobians(xi), strict=True):
+        assert np.array_equal(a, b)
+    ph = orbit.phase("R")
+    heavier = study.model.spec.model_copy(update={"gravity": 9.80})
+    assert _stage_key(study.model, ph, "output") != _stage_key(type(study.model)(heavier), ph, "output")
+    assert _stage_key(study.model, ph, "output") != _stage_key(study.model, ph, "state")

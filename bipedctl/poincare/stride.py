@@ -19,6 +19,9 @@ step), which does not depend on ξ on the orbit, so ∂(PΦ)/∂ξ = P ∂Φ/∂
 
 from __future__ import annotations
 
+import hashlib
+import os
+import tempfile
 from dataclasses import dataclass
 
 import casadi as cs
@@ -27,6 +30,7 @@ from scipy.linalg import matrix_balance, null_space
 from scipy.optimize import brentq
 
 from bipedctl.bmi.linear import Linearization
+from bipedctl.codegen import cache_dir
 from bipedctl.control.correction import correction_span, offsets
 from bipedctl.control.layout import ControllerLayout
 from bipedctl.gait.flow import rk4
@@ -90,6 +94,27 @@ def _stage_functions(model: RobotModel, phase: PhaseOrbit, rate: str) -> tuple[c
     return ff, fcl
 
 
+STAGE_DATA = ("z", "F0", "G", "E", "Ed")
+STAGE_VERSION = 1  # bump when _stage_functions or the RK4 stages change
+
+
+def _stage_key(model: RobotModel, phase: PhaseOrbit, rate: str) -> str:
+    """The stage data's cache key: everything it is a function of (robot, phase nodes, law, rate)."""
+    h = hashlib.sha256(f"{STAGE_VERSION}|{rate}|{phase.stance}|{phase.h!r}|".encode())
+    h.update(model.spec.model_dump_json().encode())
+    for a in (phase.nodes, phase.law.alpha, phase.law.c, phase.law.theta_range):
+        h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+    return h.hexdigest()[:20]
+
+
+def _save_atomic(path, arrays: dict[str, np.ndarray]) -> None:
+    """np.savez to ``path`` through a temporary file: a concurrent run sees all or nothing."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile(dir=path.parent, suffix=".npz", delete=False) as tmp:
+        np.savez(tmp, **arrays)
+    os.replace(tmp.name, path)
+
+
 def _input_stages(J: np.ndarray, Gc: np.ndarray, h: float) -> tuple[np.ndarray, ...]:
     """The stage derivatives' parts L_i driven by a constant input δx₀ entering each stage as
     Gc_i δx₀ (the post-impact correction): K_i = K_i^hom Φ + L_i, so one step maps
@@ -119,20 +144,13 @@ class StancePhase:
         rate = "output" if layout.family == "output_pd" else "state"
         self._ff, self._fcl = _stage_functions(model, phase, rate)
         self.ff = lambda x: _np(self._ff(x)[0]).ravel()
-        z = np.zeros((N, 4, 2 * n))
-        data = {k: [] for k in ("F0", "G", "E", "Ed")}
-
-        def stage(x, _):  # the feedforward slope, keeping the stage's linearization data
-            out = self._ff(x)
-            for key, val in zip(("F0", "G", "E", "Ed"), out[1:], strict=True):
-                data[key].append(_np(val))
-            return _np(out[0]).ravel()
-        for k in range(N):
-            z[k] = np.array(rk4(stage, phase.nodes[:, k], h)[1])
-        self.z = z
-        shape = (N, 4)
-        self.F0, self.G, self.E, self.Ed = (np.array(data[k]).reshape(shape + data[k][0].shape)
-                                            for k in ("F0", "G", "E", "Ed"))
+        cached = cache_dir() / "stages" / f"{_stage_key(model, phase, rate)}.npz"
+        if cached.is_file():
+            with np.load(cached) as f:
+                self.z, self.F0, self.G, self.E, self.Ed = (f[k] for k in STAGE_DATA)
+        else:
+            self._build_stages(N, h)
+            _save_atomic(cached, {k: getattr(self, k) for k in STAGE_DATA})
         self.Ec, self.Edc = self._correction_rows(layout.spec.impact_correction)
         xs = cs.MX.sym("x", 2 * n)
         height = model.pinned(self.stance).swing_foot(xs[:n], xs[n:])[0][2]
@@ -144,6 +162,22 @@ class StancePhase:
         # ∂x⁻/∂δ: the phase's end state when the ground at touchdown is δ higher than the
         # stance foot (the guard h(x) = δ is met earlier, by δ/ḣ, along the end velocity)
         self.touchdown_shift = self.v_end / (self.h_x @ self.v_end)
+
+    def _build_stages(self, N: int, h: float) -> None:
+        """RK4 from every node of the orbit, keeping each stage's point z and linearization."""
+        z = np.zeros((N, 4, self.phase.nodes.shape[0]))
+        data = {k: [] for k in STAGE_DATA[1:]}
+
+        def stage(x, _):  # the feedforward slope, keeping the stage's linearization data
+            out = self._ff(x)
+            for key, val in zip(STAGE_DATA[1:], out[1:], strict=True):
+                data[key].append(_np(val))
+            return _np(out[0]).ravel()
+        for k in range(N):
+            z[k] = np.array(rk4(stage, self.phase.nodes[:, k], h)[1])
+        self.z = z
+        self.F0, self.G, self.E, self.Ed = (np.array(data[k]).reshape((N, 4) + data[k][0].shape)
+                                            for k in STAGE_DATA[1:])
 
     def _correction_rows(self, fraction: float | None) -> tuple[np.ndarray, np.ndarray]:
         """∂e_c/∂x₀ and ∂ė_c/∂x₀ at the stages of the steps the post-impact correction acts
