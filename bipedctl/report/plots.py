@@ -119,7 +119,7 @@ def gains_plot(path: Path, blocks: list[tuple[str, np.ndarray, np.ndarray, list[
             ax.set_yticks(range(mat.shape[0]), rlab, fontsize=7)
             ax.set_title(f"{title}, {which}" + ("" if free else " (frozen)"), fontsize=9)
         fig.colorbar(im, ax=pair, fraction=0.03)
-    save_png(fig, path, 100, bbox_inches="tight")
+    save_png(fig, path, 100)  # constrained layout fits it: no second, "tight" draw
     plt.close(fig)
 
 
