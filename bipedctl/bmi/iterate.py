@@ -11,6 +11,7 @@ import numpy as np
 
 from bipedctl.bmi.linear import Linearization, dominant_eigenvalues, h2_norm, spectral_radius
 from bipedctl.bmi.steps import ExpStepSolver, H2StepSolver, StepResult
+from bipedctl.bmi.theory import lemma1_certificate
 
 
 class Plant(Protocol):
@@ -55,6 +56,8 @@ class IterationRecord:
     certificate: dict | None = None  # Theorem 2/3's conditions at the iterate (``certify``)
     w: float = 0.0  # the weight this step was solved with (the trust region, see _trust_step)
     retries: int = 0  # re-solves with w/10 before a fraction of the step helped
+    # exp: Lemma 1's tight certificate of the step's Â(Δξ*), re-solved (bmi.theory.lemma1_certificate)
+    lemma1: dict | None = None
 
 
 SUCCESS = ("converged", "max_iterations")
@@ -100,13 +103,14 @@ class _Trial:
 
 
 def _accept(records: list[IterationRecord], trial: _Trial, t0: float,
-            on_iteration: Callback | None) -> IterationRecord:
+            on_iteration: Callback | None, lemma1: dict | None = None) -> IterationRecord:
     """Record an accepted iteration and report it (the checkpoint hook)."""
     ev, step = Evaluation.of(trial.lin), trial.step
     rec = IterationRecord(len(records) + 1, ev.spectral_radius, ev.eigenvalues, ev.h2_norm,
                           trial.scale * step.step_norm, step.mu, step.eta, step.rho_hat,
                           step.objective, step.solver_status, step.iterations, step.seconds,
-                          time.perf_counter() - t0, trial.scale, trial.certificate, trial.w, trial.retries)
+                          time.perf_counter() - t0, trial.scale, trial.certificate, trial.w, trial.retries,
+                          lemma1)
     records.append(rec)
     if on_iteration:
         on_iteration(rec, trial.xi.copy())
@@ -249,7 +253,7 @@ def design_exp(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, mode: str = "re
             reason = trial.reason or "no fraction of the BMI step decreases the real spectral radius"
             break
         xi, lin = trial.xi, trial.lin
-        rec = _accept(records, trial, t0, on_iteration)
+        rec = _accept(records, trial, t0, on_iteration, lemma1_certificate(scaled.A_hat(trial.step.dxi)))
         w_now = _next_w(trial.w, trial.scale, w_growth * w)
         if rec.spectral_radius < target_rho:
             status, reason = "converged", f"ρ(A) = {rec.spectral_radius:.4f} < {target_rho}"
