@@ -2,6 +2,8 @@
 own, the guard inactive along the orbit (the law and the design unchanged), its torques inside
 the contact conditions where the paper's law leaves them, and its spec errors."""
 
+from pathlib import Path
+
 import casadi as cs
 import numpy as np
 import pytest
@@ -101,3 +103,27 @@ def test_bad_guard_exits_2_and_writes_nothing(tmp_path, cache, guard, message):
     assert r.exit_code == 2, r.output
     assert message in " ".join(r.output.split()) and "Traceback" not in r.output
     assert not out.exists()
+
+
+def test_the_guard_keeps_a_3d_walk_the_paper_law_loses_at_its_first_impact(cache):
+    """The shipped 3D exp design from a 0.01 rad/s start perturbation (the robustness matrix's
+    seed 3): the paper's law turns the post-impact normal force negative (−360 N) and the
+    walk ends at the first impact; with the guard the same start walks on."""
+    import yaml
+
+    from bipedctl.cli.study import Study
+    from bipedctl.sim.rigid import RigidSimulator
+
+    design = Path(__file__).parents[1] / "results" / "biped3d-exp" / "controller.yaml"
+    plain = Study.open(None, design)
+    spec = yaml.safe_load(design.read_text())
+    guarded_spec = ControllerSpec.model_validate({**spec, "contact_guard": GUARD})
+    guarded_layout = ControllerLayout.build(plain.model, guarded_spec)
+    orbit = plain.orbit()
+    n = plain.model.n
+    x0 = orbit.x_star.copy()
+    x0[n:] += 0.01 * np.random.default_rng(3).normal(size=n)
+    walks = {name: RigidSimulator(plain.model, orbit, lay, lay.xi0).run(x0, 4)
+             for name, lay in (("plain", plain.layout), ("guarded", guarded_layout))}
+    assert walks["plain"].fell and walks["plain"].reason == "fell: stance foot lifted" and walks["plain"].steps == 1
+    assert not walks["guarded"].fell and walks["guarded"].steps == 4
