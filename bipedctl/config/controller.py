@@ -57,10 +57,10 @@ class SubsystemController(Strict):
 class ContactGuard(Strict):
     """The contact guard (bipedctl.control.guard): the law's torque is moved, where needed, so
     that the stance foot's ground reaction keeps F_z ≥ ``normal_force`` · m g and
-    |F_x|, |F_y| ≤ ``friction`` · F_z. It must hold along the orbit with room to spare."""
+    |F_t| ≤ ``friction`` · F_z. Both must hold along the orbit (checked when the study loads)."""
 
     normal_force: float = Field(0.1, gt=0, lt=1)  # a fraction of the robot's weight
-    friction: PositiveFloat = 0.5  # the friction ratio (pyramid faces) the law keeps below
+    friction: PositiveFloat = 0.5  # the friction ratio |F_t| / F_z the law keeps below
 
 
 class ControllerSpec(Strict):

@@ -13,9 +13,8 @@ F₀ = F(q, q̇, −M⁻¹h) and G = (∂F/∂q̈) M⁻¹B. Where F(u) leaves
 
 the guard raises F_z to f_min, shrinks F_t radially onto the cone, and changes u by the least
 torque (in norm) that gives that force. Where both hold it returns u itself, so along the
-orbit, where F keeps a margin, the law, the orbit
-and the Poincaré map's Jacobians A(ξ), B(ξ) are the paper's: the BMI design is unchanged and
-the guard only acts on walks away from it.
+orbit, where F keeps a margin, the law, the orbit and the Poincaré map's Jacobians A(ξ), B(ξ)
+are the paper's: the BMI design is unchanged and the guard only acts on walks away from it.
 
 Unlike the decentralized law it reads the whole state (F₀ and G come from the full model): it
 is a robot-level supervisor, not something a prosthesis could run on its own measurements.
