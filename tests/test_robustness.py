@@ -137,3 +137,18 @@ def test_unknown_cells_exit_2_and_write_nothing(tmp_path):
     res = runner.invoke(app, ["robustness", str(STUDY), "--cells", "rigid-d1e-3,moon-gravity", "--out", str(out)])
     assert res.exit_code == 2 and "--cells" in res.output and "moon-gravity" in res.output, res.output
     assert "Traceback" not in res.output and not out.exists()
+
+
+def test_mismatch_cells_run_the_designs_law_on_the_perturbed_robot(study, orbit, rng):
+    """The ±10% cell simulates the perturbed robot with the design's own law: its references'
+    derivatives (and a contact guard's ground force) come from the design's model."""
+    from bipedctl.cli.simulate import make_simulator
+    from bipedctl.model import build_model
+
+    robot = build_model(perturbed_robot(study.model.spec, 0.1, rng))
+    nominal = make_simulator(study, orbit, study.layout.xi0, "rigid")
+    mismatch = make_simulator(study, orbit, study.layout.xi0, "rigid", robot=robot)
+    assert mismatch.model is robot
+    for s in ("R", "L"):
+        x = orbit.phase(s).nodes[:, 7] + 1e-2
+        assert np.array_equal(np.array(mismatch.laws[s].fn(x, x)), np.array(nominal.laws[s].fn(x, x)))

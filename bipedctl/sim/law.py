@@ -69,7 +69,8 @@ class PhaseLaw:
 
     ``signals`` is the law on independent symbols (q, q̇, θ, θ̇, ψ, ψ̇) before θ = c·q and
     ψ = ψ(q) are substituted: subsystem i's rows depend only on its own signals.
-    ``torque_limit`` (per actuator, or one number) saturates u as the motors would."""
+    ``torque_limit`` (per actuator, or one number) saturates u as the motors would; a
+    controller's ``contact_guard`` (bipedctl.control.guard) acts before the saturation."""
 
     def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout, stance: str, xi,
                  torque_limit: float | np.ndarray | None = None):
