@@ -62,7 +62,7 @@ def orbit_slack(model, orbit, normal_force: float, friction: float) -> tuple[flo
     """The guard's least slack along the orbit, min over nodes of contact_slack(F(u*)) / m g,
     with the phase and the fraction of its θ range where it occurs: > 0 means the guard is
     inactive on the orbit (and near it), so the design's A(ξ), B(ξ) are the paper's."""
-    weight = model.total_mass * model.spec.gravity
+    weight = model.weight
     n = model.n
     worst = (np.inf, "R", 0.0)
     for s in ("R", "L"):

@@ -25,7 +25,7 @@ def node_signals(model: RobotModel, orbit: Orbit, stance: str) -> tuple[np.ndarr
 def gait_metrics(model: RobotModel, orbit: Orbit) -> dict:
     """Step length, period, speed, CMT, peak torque, normal force and friction ratio at
     the nodes of both steps (per step as well for a free gait)."""
-    weight = model.total_mass * model.spec.gravity
+    weight = model.weight
     n, act = model.n, model.index(model.actuators)
     per = {}
     for s in ("R", "L"):

@@ -226,7 +226,7 @@ def _step(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str, c:
     n, m = model.n, len(model.actuators)
     N, d = spec.intervals, spec.bezier_degree
     B = cs.DM(model.input_matrix)
-    weight = model.total_mass * model.spec.gravity
+    weight = model.weight
     pinned = model.pinned(stance)
 
     xk, acc = cs.SX.sym("x", 2 * n), cs.SX.sym("a", n, 4)
@@ -437,7 +437,7 @@ class GaitNLP:
         S = mirror_matrix(model.spec)
         S2 = np.kron(np.eye(2), S)
         c = phasing_vector(model, spec)
-        weight = model.total_mass * model.spec.gravity
+        weight = model.weight
         T0 = spec.step_duration or spec.length / spec.speed
         Xg = _initial_guess(model, spec, N, T0)
         stances = ("R",) if spec.symmetric else ("R", "L")

@@ -158,6 +158,11 @@ class RobotModel:
         return float(sum(lk.mass for lk in self.spec.links))
 
     @property
+    def weight(self) -> float:
+        """m g [N]."""
+        return self.total_mass * self.spec.gravity
+
+    @property
     def global_variable_names(self) -> list[str]:
         return [g.name for g in self.spec.global_variables]
 

@@ -110,13 +110,15 @@ def _stage_key(model: RobotModel, phase: PhaseOrbit, rate: str) -> str:
 def _save_atomic(path, arrays: dict[str, np.ndarray]) -> None:
     """np.savez to ``path`` through a temporary file: a concurrent run sees all or nothing. A
     cache that cannot be written (read-only home, full disk) only costs the next run the build."""
+    tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=path.parent, suffix=".npz", delete=False) as tmp:
             np.savez(tmp, **arrays)
         os.replace(tmp.name, path)
     except OSError:
-        return
+        if tmp is not None and os.path.exists(tmp.name):
+            os.unlink(tmp.name)  # no half-written file left beside the cache
 
 
 def _input_stages(J: np.ndarray, Gc: np.ndarray, h: float) -> tuple[np.ndarray, ...]:

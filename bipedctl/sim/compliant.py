@@ -52,7 +52,7 @@ class CompliantSimulator:
         m, n, nt = model, model.n, model.n_translation
         ne = n + nt
         self.n, self.nt, self.ne = n, nt, ne
-        self.weight = model.total_mass * model.spec.gravity
+        self.weight = model.weight
         self.T = orbit.T
         self.min_hip_height = hip_height_limit(model, orbit) if min_hip_height is None else min_hip_height
         self.x_star = orbit.x_star

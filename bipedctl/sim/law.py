@@ -97,7 +97,7 @@ class PhaseLaw:
         guard = layout.spec.contact_guard
         if guard is not None:  # the whole state's ground reaction (bipedctl.control.guard)
             F0, G = ground_force_affine(model.pinned(stance), model.input_matrix, q, v)
-            weight = model.total_mass * model.spec.gravity
+            weight = model.weight
             u = guarded(u, F0, G, guard.normal_force * weight, guard.friction)
         if torque_limit is not None:
             lim = cs.DM(np.broadcast_to(np.asarray(torque_limit, dtype=float), (len(model.actuators),)))

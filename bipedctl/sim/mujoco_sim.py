@@ -58,7 +58,7 @@ class MujocoSimulator:
         self.feet = [mj.mj_name2id(self.mj, mj.mjtObj.mjOBJ_GEOM, FOOT_GEOM[s]) for s in ("right", "left")]
         self.substeps = max(1, round(c.control_period / c.timestep))
         self.control_period = self.substeps * self.mj.opt.timestep
-        self.weight = model.total_mass * model.spec.gravity
+        self.weight = model.weight
         self.min_hip_height = hip_height_limit(model, orbit) if min_hip_height is None else min_hip_height
         self.x_star = orbit.x_star
         self.mid_state = section_state(orbit)
