@@ -121,6 +121,7 @@ def test_shipped_grids_load(name):
     ("cells:\n  - {name: a, model: mujoco, ground_step: 0.002}\n", "uneven ground is a rigid-model condition"),
     ("cells:\n  - {name: a, model: rigid, ground_roughness: -0.001}\n", "cells[0].ground_roughness"),
     ("trials: 0\ncells:\n  - {name: a, model: rigid}\n", "trials"),
+    ("trial_seconds: 0\ncells:\n  - {name: a, model: rigid}\n", "trial_seconds"),
     ("cells: [\n", "invalid YAML"),
 ])
 def test_bad_grid_exits_2_and_writes_nothing(tmp_path, text, key):
@@ -152,3 +153,26 @@ def test_mismatch_cells_run_the_designs_law_on_the_perturbed_robot(study, orbit,
     for s in ("R", "L"):
         x = orbit.phase(s).nodes[:, 7] + 1e-2
         assert np.array_equal(np.array(mismatch.laws[s].fn(x, x)), np.array(nominal.laws[s].fn(x, x)))
+
+
+@pytest.mark.parametrize("model", ["rigid", "compliant", "mujoco"])
+def test_a_walk_past_its_wall_clock_limit_stops_unfinished(study, orbit, model):
+    """With no time left a walk stops at its first check, counted against its cell as
+    unfinished; without a limit the same walk goes on."""
+    from bipedctl.cli.robustness import summarize
+    from bipedctl.cli.simulate import make_simulator
+    from bipedctl.config.robustness import Cell
+    from bipedctl.sim.switching import TIMED_OUT
+
+    if model == "mujoco":
+        pytest.importorskip("mujoco")
+    cell = Cell(name="c", model=model)
+    sim = make_simulator(study, orbit, study.layout.xi0, model, cell.contact_spec())
+    stopped = sim.run(None, 4, time_limit=1e-9)
+    assert stopped.reason == TIMED_OUT and stopped.fell and stopped.steps <= 1  # the start is a touchdown
+    walked = sim.run(None, 2)
+    assert walked.steps == 2 and walked.reason == "completed"
+    runs = [{"seed": 0, "fell": True, "reason": TIMED_OUT, "steps": 0, "mean_com_velocity_deviation": 0.0},
+            {"seed": 1, "fell": False, "reason": "completed", "steps": 4, "mean_com_velocity_deviation": 0.0}]
+    row = summarize(cell, runs)
+    assert row["unfinished"] == 1 and row["fall_rate"] == 0.5 and row["fall_reasons"] == {TIMED_OUT: 1}

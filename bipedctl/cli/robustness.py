@@ -28,6 +28,7 @@ from bipedctl.model.robot import TORSO_ROLES
 from bipedctl.parallel import completed
 from bipedctl.report.meta import provenance
 from bipedctl.report.plots import save_png
+from bipedctl.sim.switching import TIMED_OUT
 
 _OPEN: dict = {}  # per worker process: (study, controller) → (Study, orbit)
 
@@ -51,8 +52,9 @@ def _open(study: Path | None, controller: Path | None):
 
 
 def cell_trial(study: Path | None, controller: Path | None, cell: Cell, steps: int, perturb: float,
-               seed: int) -> dict:
-    """One walk of one controller in one cell; the seed fixes the start, d[k] and the model error."""
+               seed: int, time_limit: float | None = None) -> dict:
+    """One walk of one controller in one cell; the seed fixes the start, d[k] and the model
+    error; ``time_limit`` [s] stops a walk that runs longer (see RobustnessGrid.trial_seconds)."""
     t0 = time.perf_counter()
     st, orbit = _open(study, controller)
     rng = np.random.default_rng(seed)
@@ -65,7 +67,8 @@ def cell_trial(study: Path | None, controller: Path | None, cell: Cell, steps: i
              if cell.torque_limit == "gait" else cell.torque_limit)
     ground = cell.ground(steps, rng)
     sim = make_simulator(st, orbit, st.layout.xi0, cell.model, cell.contact_spec(), steps, limit, robot)
-    r = sim.run(x0, steps, d) if ground is None else sim.run(x0, steps, d, ground=ground)
+    kw = {"time_limit": time_limit} if ground is None else {"time_limit": time_limit, "ground": ground}
+    r = sim.run(x0, steps, d, **kw)
     out = {"seed": seed, "fell": r.fell, "reason": r.reason, "steps": r.steps,
            "seconds": time.perf_counter() - t0,
            "mean_com_velocity_deviation": float(np.mean(r.com_velocity_deviation))
@@ -80,7 +83,9 @@ def cell_trial(study: Path | None, controller: Path | None, cell: Cell, steps: i
 
 def summarize(cell: Cell, trials: list[dict]) -> dict:
     """Fall rate, mean steps, fall reasons, COM-velocity deviation and the mean torso yaw and
-    roll over the last 20 steps of the walks that did not fall."""
+    roll over the last 20 steps of the walks that did not fall. A walk stopped by the
+    wall-clock limit did not complete its steps: it counts in the fall rate, and apart
+    (``unfinished``)."""
     params = cell.model_dump(exclude={"name", "model"})
     spec = cell.contact_spec()  # the overrides as the contact spec read them (YAML's 1.0e8 is a string)
     params["contact"] = {k: getattr(spec, k) for k in cell.contact}
@@ -88,6 +93,7 @@ def summarize(cell: Cell, trials: list[dict]) -> dict:
            "trials": len(trials), "fall_rate": float(np.mean([t["fell"] for t in trials])),
            "mean_steps": float(np.mean([t["steps"] for t in trials])),
            "fall_reasons": dict(Counter(t["reason"] for t in trials if t["fell"])),
+           "unfinished": sum(t["reason"] == TIMED_OUT for t in trials),  # stopped by trial_seconds
            "mean_com_velocity_deviation": float(np.nanmean([t["mean_com_velocity_deviation"] for t in trials]))}
     for angle in (f"torso_{role}" for role, _ in TORSO_ROLES):
         vals = [t[f"mean_{angle}"] for t in trials if f"mean_{angle}" in t]
@@ -119,7 +125,7 @@ def run_matrix(study: Path | None, controllers: list[Path | None], grid: Robustn
     tasks = [(cell, label, ctrl, grid.seed + k) for cell in sorted(grid.cells, key=lambda c: cost[c.model])
              for label, ctrl in zip(labels, controllers, strict=True) for k in range(grid.trials)]
     results: dict[tuple[str, str], list[dict]] = {}
-    args = [(study, ctrl, cell, grid.steps, grid.perturb, seed) for cell, _, ctrl, seed in tasks]
+    args = [(study, ctrl, cell, grid.steps, grid.perturb, seed, grid.trial_seconds) for cell, _, ctrl, seed in tasks]
     for done, (i, trial, exc) in enumerate(completed(cell_trial, args, workers), 1):
         if exc is not None:  # a crashed run is a failed trial, reported with its error
             trial = {"seed": None, "fell": True, "reason": f"error: {type(exc).__name__}: {exc}"[:200],
@@ -141,13 +147,16 @@ def robustness(study: StudyArg = None,
                steps: Annotated[int | None, typer.Option(min=2, help="Override the grid's steps.")] = None,
                cells: Annotated[str | None, typer.Option(help="Only these cells of the grid (comma-separated names).")]
                = None,
+               trial_seconds: Annotated[float | None, typer.Option(
+                   min=1, help="Wall-clock limit per walk [s] (overrides the grid's trial_seconds).")] = None,
                max_fall_rate: Annotated[float, typer.Option(help="Exit 1 when a cell falls more often.")] = 0.0,
                workers: Annotated[int, typer.Option(min=1, help="Parallel processes.")] = os.cpu_count() or 1,
                out: Annotated[Path, typer.Option("--out")] = Path("out/robustness")) -> None:
     """The robustness matrix: DIR/robustness.json and DIR/robustness.png (fall rate per cell
     and controller). Exit 1 when any cell's fall rate exceeds --max-fall-rate."""
     g = load_grid(grid)
-    g = g.model_copy(update={k: v for k, v in (("trials", trials), ("steps", steps)) if v is not None})
+    overrides = (("trials", trials), ("steps", steps), ("trial_seconds", trial_seconds))
+    g = g.model_copy(update={k: v for k, v in overrides if v is not None})
     if cells is not None:
         g = g.model_copy(update={"cells": _chosen_cells(g, cells)})
     for i, cell in enumerate(g.cells):

@@ -51,6 +51,10 @@ class RobustnessGrid(Strict):
     steps: PositiveInt = 100
     perturb: float = Field(0.01, ge=0)  # std of the initial velocity perturbation [rad/s]
     seed: int = 0
+    # wall-clock seconds per walk (None: no limit). A walk still running then stops and counts
+    # against its cell (reason "stopped: over the wall-clock limit"): a compliant walk once
+    # ran for more than 28 min, holding a worker and the whole matrix's output
+    trial_seconds: float | None = Field(None, gt=0)
     cells: list[Cell] = Field(min_length=1)
 
     def semantic_errors(self) -> list[tuple[str, str]]:

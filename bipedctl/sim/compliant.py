@@ -21,7 +21,7 @@ from bipedctl.model.robot import RobotModel
 from bipedctl.model.units import in_robot_units
 from bipedctl.sim.law import stance_laws
 from bipedctl.sim.rigid import SimulationResult, hip_height_limit
-from bipedctl.sim.switching import PhaseLog, StanceSwitching, section_state
+from bipedctl.sim.switching import PhaseLog, StanceSwitching, deadline, section_state
 
 
 def contact_force(c: ContactSpec, p, v, z):
@@ -186,12 +186,13 @@ class CompliantSimulator:
         return np.concatenate([X[nt:ne], X[ne + nt: 2 * ne]])
 
     def run(self, x0: np.ndarray | None = None, steps: int = 100, disturbances: np.ndarray | None = None,
-            keep_trajectories: bool = False, progress=None) -> SimulationResult:
+            keep_trajectories: bool = False, progress=None, time_limit: float | None = None) -> SimulationResult:
         """Start at x0 (default x*) in right stance as the left foot touches down. Samples:
         the state and COM velocity at mid left stance of every stride."""
         ne, nt = self.ne, self.nt
         X = self.initial_state(self.x_star if x0 is None else np.asarray(x0, dtype=float))
         sw = StanceSwitching.for_orbit(self.orbit, self.weight, self.contact.switch_force, self.min_hip_height)
+        sw.deadline = deadline(time_limit)  # a walk that takes longer stops, unfinished
         t, samples, vcoms, max_pen, reason = 0.0, [], [], 0.0, "completed"
         log = PhaseLog(keep_trajectories)
         log.start(0.0, self.pinned(X), X[:nt])

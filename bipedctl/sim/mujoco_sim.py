@@ -23,7 +23,15 @@ from bipedctl.model.robot import RobotModel
 from bipedctl.model.units import in_robot_units
 from bipedctl.sim.law import stance_laws
 from bipedctl.sim.rigid import SimulationResult, hip_height_limit
-from bipedctl.sim.switching import DIVERGED, HIP_TOO_LOW, PhaseLog, StanceSwitching, rate_limit, section_state
+from bipedctl.sim.switching import (
+    DIVERGED,
+    HIP_TOO_LOW,
+    PhaseLog,
+    StanceSwitching,
+    deadline,
+    rate_limit,
+    section_state,
+)
 
 
 class MujocoMissing(RuntimeError):
@@ -117,12 +125,13 @@ class MujocoSimulator:
 
     # -- walking ----------------------------------------------------------------------------
     def run(self, x0: np.ndarray | None = None, steps: int = 100, disturbances: np.ndarray | None = None,
-            keep_trajectories: bool = False, progress=None) -> SimulationResult:
+            keep_trajectories: bool = False, progress=None, time_limit: float | None = None) -> SimulationResult:
         """Start at x0 (default x*) in right stance as the left foot touches down; samples the
         state and COM velocity at mid left stance of every stride."""
         mj, d, n, nt = self.mujoco, self.data, self.n, self.nt
         self.place(self.x_star if x0 is None else np.asarray(x0, dtype=float))
         sw = StanceSwitching.for_orbit(self.orbit, self.weight, self.contact.switch_force, self.min_hip_height)
+        sw.deadline = deadline(time_limit)  # a walk that takes longer stops, unfinished
         log = PhaseLog(keep_trajectories)
         qe, qde = self.extended()
         x = np.concatenate([qe[nt:], qde[nt:]])

@@ -21,6 +21,7 @@ from bipedctl.gait.orbit import Orbit
 from bipedctl.model.kinematics import AXIS_INDEX
 from bipedctl.model.robot import OTHER, RobotModel
 from bipedctl.sim.law import PhaseLaw
+from bipedctl.sim.switching import TIMED_OUT, deadline, past
 
 
 @dataclass
@@ -185,16 +186,21 @@ class RigidSimulator:
 
     def run(self, x0: np.ndarray | None = None, steps: int = 100,
             disturbances: np.ndarray | None = None, keep_trajectories: bool = False,
-            progress=None, ground: np.ndarray | None = None) -> SimulationResult:
+            progress=None, ground: np.ndarray | None = None, time_limit: float | None = None) -> SimulationResult:
         """Start at x0 on S_{R→L} (default x*), take ``steps`` steps (impacts). ``ground[k]``
         is the height of the touchdown ending phase k above that phase's stance foot [m]
-        (default 0: flat; a constant δ: stairs of δ per step)."""
+        (default 0: flat; a constant δ: stairs of δ per step). A walk still running after
+        ``time_limit`` seconds stops after its current step (reason TIMED_OUT)."""
         n, m = self.model.n, self.model
         x = (self.x_star if x0 is None else np.asarray(x0, dtype=float)).copy()
         samples, ts, xs, stances, bases = [x.copy()], [], [], [], []
         s, reason, done = "R", "completed", 0  # x is the pre-impact state ending stance s
         foot = np.zeros(3)  # world position of the current stance foot
+        stop = deadline(time_limit)
         for k in range(steps):
+            if past(stop):
+                reason = TIMED_OUT
+                break
             new = OTHER[s]
             qd_plus, _, v_lift = (np.array(a).ravel() for a in m.pinned(s).impact(x[:n], x[n:]))
             if v_lift[2] < 0:

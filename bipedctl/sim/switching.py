@@ -12,6 +12,7 @@ the middle of its range): the touchdown is a fast transient, a poor place to sam
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -23,6 +24,17 @@ HIP_TOO_LOW = "fell: hip too low"
 NO_SWITCH = "fell: no stance switch within the time limit"
 RATE_FACTOR = 4.0
 DIVERGED = f"fell: joint rates beyond {RATE_FACTOR:g}× the orbit's (diverged)"
+TIMED_OUT = "stopped: over the wall-clock limit"  # not a fall, but not a completed walk either
+
+
+def deadline(time_limit: float | None) -> float:
+    """The monotonic clock's reading at which a walk started now with ``time_limit`` seconds
+    (None: no limit) stops."""
+    return np.inf if time_limit is None else time.monotonic() + time_limit
+
+
+def past(deadline_: float) -> bool:
+    return deadline_ < np.inf and time.monotonic() > deadline_
 
 
 def rate_limit(orbit: Orbit) -> float:
@@ -46,6 +58,7 @@ class StanceSwitching:
     done: int = 0
     sampled: bool = True  # the current left stance has been sampled (none before the first)
     history: list[float] = field(default_factory=list)  # switch times
+    deadline: float = np.inf  # monotonic clock [s] past which the walk stops (see deadline())
 
     @classmethod
     def for_orbit(cls, orbit: Orbit, weight: float, switch_fraction: float, min_hip_height: float):
@@ -62,7 +75,8 @@ class StanceSwitching:
              rates: np.ndarray | None = None) -> tuple[int, str | None]:
         """The first event among samples at ``times`` (normal forces (2, k): right, left;
         ``rates`` the largest |q̇_i| of each sample): (its index, "switch" or a fall reason),
-        or (the last index, None). A fall wins over a switch at the same sample."""
+        or (the last index, None). A fall wins over a switch at the same sample; a walk past
+        its ``deadline`` stops at the last sample (TIMED_OUT)."""
         swing = normal_forces[self.swing_row]
         falls = []  # (first index, reason); a low hip is named first at a tie
         low = np.flatnonzero(hip_heights < self.min_hip_height)
@@ -80,6 +94,8 @@ class StanceSwitching:
             return int(hit[0]), "switch"
         if times[-1] - max(self.t_switch, 0.0) > 3 * self.step_time:
             return len(times) - 1, NO_SWITCH
+        if past(self.deadline):
+            return len(times) - 1, TIMED_OUT
         return len(times) - 1, None
 
     def switch(self, t: float) -> str:

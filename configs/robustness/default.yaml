@@ -5,6 +5,9 @@ trials: 10
 steps: 100
 perturb: 0.01
 seed: 0
+# a walk still running after this many seconds stops and counts against its cell (a guarded
+# compliant 100-step walk takes 2–3 min on one core; one at µ 0.4 once ran for over 28 min)
+trial_seconds: 900
 cells:
   # rigid impacts, impact-velocity disturbances d[k] ~ N(0, σ²) after every L→R impact
   - {name: rigid-d1e-3, model: rigid, disturbance: 1.0e-3}
