@@ -1,0 +1,41 @@
+"""The shipped touchdown study (configs/studies/biped3d-touchdown.yaml) end to end on the 3D
+biped in reduced form: its H2 stage from the shipped exp design, with fewer BFGS iterations,
+lowers the H2 norm from the touchdown heights to the state and keeps ρ under its cap; the
+report's figures are the model's own (a Lyapunov solve, the eigenvalues)."""
+
+import json
+from pathlib import Path
+
+import yaml
+from typer.testing import CliRunner
+
+from bipedctl.bmi.linear import h2_norm, spectral_radius
+from bipedctl.cli.main import app
+from bipedctl.cli.study import Study
+from bipedctl.config.loader import config_path
+
+RESULTS = Path(__file__).parents[1] / "results"
+
+
+def test_touchdown_h2_stage_from_the_shipped_exp_design(tmp_path, cache):
+    spec = yaml.safe_load(config_path("studies", "biped3d-touchdown").read_text())
+    root = config_path("studies", "biped3d-touchdown").parent
+    for key in ("robot", "gait", "controller", "orbit"):
+        spec[key] = str((root / spec[key]).resolve())
+    spec["h2"]["bfgs_iterations"] = 4
+    study = tmp_path / "study.yaml"
+    study.write_text(yaml.safe_dump(spec))
+    out = tmp_path / "h2"
+    res = CliRunner().invoke(app, ["design", "h2", str(study), "--from", str(RESULTS / "biped3d-touchdown-exp"),
+                                   "--out", str(out)])
+    assert res.exit_code in (0, 1), res.output  # 1: not converged within the 4 iterations
+    rep = json.loads((out / "report.json").read_text())
+    st = Study.open(study, out / "controller.yaml")
+    lin = st.plant(st.orbit())(st.layout.xi0)
+    assert lin.B.shape[1] == 2  # d = the two touchdown heights of a stride
+    assert lin.C.shape == (2 * st.model.n, lin.n)  # c = the whole state x − x*
+    h2, rho = h2_norm(lin.A, lin.B, lin.C), spectral_radius(lin.A)
+    assert abs(h2 - rep["final"]["h2_norm"]) <= 1e-6 * h2
+    assert abs(rho - rep["final"]["spectral_radius"]) <= 1e-9
+    assert rho <= 0.35 + 1e-9
+    assert h2 < 0.8 * rep["initial"]["h2_norm"]  # 153.4 at the exp design
