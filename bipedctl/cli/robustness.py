@@ -67,8 +67,8 @@ def cell_trial(study: Path | None, controller: Path | None, cell: Cell, steps: i
              if cell.torque_limit == "gait" else cell.torque_limit)
     ground = cell.ground(steps, rng)
     sim = make_simulator(st, orbit, st.layout.xi0, cell.model, cell.contact_spec(), steps, limit, robot)
-    kw = {"time_limit": time_limit} if ground is None else {"time_limit": time_limit, "ground": ground}
-    r = sim.run(x0, steps, d, **kw)
+    uneven = {} if ground is None else {"ground": ground}  # a rigid-model condition
+    r = sim.run(x0, steps, d, time_limit=time_limit, **uneven)
     out = {"seed": seed, "fell": r.fell, "reason": r.reason, "steps": r.steps,
            "seconds": time.perf_counter() - t0,
            "mean_com_velocity_deviation": float(np.mean(r.com_velocity_deviation))

@@ -29,7 +29,7 @@ TIMED_OUT = "stopped: over the wall-clock limit"  # not a fall, but not a comple
 
 def deadline(time_limit: float | None) -> float:
     """The monotonic clock's reading at which a walk started now with ``time_limit`` seconds
-    (None: no limit) stops."""
+    (None: no limit) stops; the rigid simulator checks it too, once per step."""
     return np.inf if time_limit is None else time.monotonic() + time_limit
 
 
