@@ -65,7 +65,10 @@ def test_simulator_law_linearizes_to_the_production_map(plant, orbit, study):
     A_sim = U.T @ np.column_stack([(ret(xs + eps * u) - ret(xs - eps * u)) / (2 * eps) for u in U.T])
     lam_sim = np.sort(np.abs(np.linalg.eigvals(A_sim)))[::-1]
     lam_map = np.sort(np.abs(np.linalg.eigvals(plant(lay.xi0).A)))[::-1]
-    np.testing.assert_allclose(lam_sim[:3], lam_map[:3], rtol=1e-4, atol=1e-4 * lam_map[0])
+    # the production map's RK4 grid differs from the adaptive simulator by ~1e-4 of A (README); a
+    # gait optimized on another machine's rounding moved the leading |λ| to 2.2e-4 off. A missing
+    # term of the correction changes the eigenvalues by percents
+    np.testing.assert_allclose(lam_sim[:3], lam_map[:3], rtol=5e-4, atol=5e-4 * lam_map[0])
 
 
 def test_a_phase_starts_without_feedback_torque(study, orbit, layout, rng):

@@ -236,7 +236,9 @@ def test_rigid_design_model_measures_the_rigid_map(planar_plant, study, orbit, p
         U = planar_plant.balanced_chart()[0]
         np.testing.assert_allclose(U @ (U.T @ V), V, atol=1e-12)
         phys = MeasuredPlant(planar_plant, pool, step=1e-4, modes=None, directions=V)(xi)
-        np.testing.assert_allclose(phys.A, lin.A, atol=1e-3 * np.abs(lin.A).max())
+        # rate steps along the physical axes are 1/τ ≈ 3.3× the chart's: central differences
+        # err ~10× more (a wrong chart convention errs by O(1))
+        np.testing.assert_allclose(phys.A, lin.A, atol=2e-3 * np.abs(lin.A).max())
     finally:
         pool.close()
 
