@@ -7,6 +7,7 @@ from pathlib import Path
 import casadi as cs
 import numpy as np
 import pytest
+from specs import study_spec
 from typer.testing import CliRunner
 
 from bipedctl.cli.main import app
@@ -81,12 +82,7 @@ def _study_with(tmp_path, guard) -> str:
     ctl = yaml.safe_load(config_path("controllers", "biped2d").read_text())
     ctl["contact_guard"] = guard
     (tmp_path / "ctl.yaml").write_text(yaml.safe_dump(ctl))
-    st = yaml.safe_load(config_path("studies", "biped2d-exp").read_text())
-    root = config_path("studies", "biped2d-exp").parent
-    for key in ("robot", "gait", "orbit"):
-        if key in st:
-            st[key] = str((root / st[key]).resolve())
-    st["controller"] = str(tmp_path / "ctl.yaml")
+    st = study_spec("biped2d-exp") | {"controller": str(tmp_path / "ctl.yaml")}
     (tmp_path / "study.yaml").write_text(yaml.safe_dump(st))
     return str(tmp_path / "study.yaml")
 

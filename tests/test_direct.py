@@ -5,6 +5,7 @@ import json
 
 import numpy as np
 import pytest
+from specs import study_spec
 
 from bipedctl.bmi import h2_norm, spectral_radius
 from bipedctl.bmi.direct import (
@@ -113,16 +114,7 @@ def test_h2_barrier_keeps_the_minimum_inside_the_cap_with_fewer_evaluations(seed
 
 def _planar_study() -> dict:
     """The planar study's spec with its file references made absolute (to write it elsewhere)."""
-    import yaml
-
-    from bipedctl.config.loader import config_path
-
-    src = config_path("studies", "biped2d-exp")
-    spec = yaml.safe_load(src.read_text())
-    for key in ("robot", "gait", "controller", "orbit"):
-        if key in spec:
-            spec[key] = str((src.parent / spec[key]).resolve())
-    return spec
+    return study_spec("biped2d-exp")
 
 
 def test_h2_target_stops_bfgs_once_it_is_met():

@@ -7,21 +7,18 @@ import json
 from pathlib import Path
 
 import yaml
+from specs import study_spec
 from typer.testing import CliRunner
 
 from bipedctl.bmi.linear import h2_norm, spectral_radius
 from bipedctl.cli.main import app
 from bipedctl.cli.study import Study
-from bipedctl.config.loader import config_path
 
 RESULTS = Path(__file__).parents[1] / "results"
 
 
 def test_touchdown_h2_stage_from_the_shipped_exp_design(tmp_path, cache):
-    spec = yaml.safe_load(config_path("studies", "biped3d-touchdown").read_text())
-    root = config_path("studies", "biped3d-touchdown").parent
-    for key in ("robot", "gait", "controller", "orbit"):
-        spec[key] = str((root / spec[key]).resolve())
+    spec = study_spec("biped3d-touchdown")
     spec["h2"]["bfgs_iterations"] = 4
     study = tmp_path / "study.yaml"
     study.write_text(yaml.safe_dump(spec))

@@ -34,7 +34,7 @@ def deadline(time_limit: float | None) -> float:
 
 
 def past(deadline_: float) -> bool:
-    return deadline_ < np.inf and time.monotonic() > deadline_
+    return time.monotonic() > deadline_
 
 
 def rate_limit(orbit: Orbit) -> float:
