@@ -342,3 +342,34 @@ def test_a_cycle_beyond_the_first_search_is_found_where_the_walk_settles(planar_
     assert mp.last.residual < 1e-9 and mp.last.distance == pytest.approx(0.05, rel=1e-6), mp.last
     np.testing.assert_allclose(got.A, 0.5 * np.eye(got.n), atol=1e-8)
     assert np.abs(mp.fixed_point - x_c).max() < 1e-10
+
+
+def test_the_secant_update_learns_the_measured_sensitivity_along_the_step(planar_plant, study, rng):
+    """A 'simulator' whose map moves twice as fast in ξ as the rigid one (the rigid map at
+    ξ⁰ + 2(ξ − ξ⁰)). The borrowed rigid sensitivities are then half the truth. After two
+    measured models the corrected ones predict the second from the first exactly, match the
+    true directional derivative along the step, and are unchanged across it."""
+    xi0 = study.layout.xi0
+    free = planar_plant.free
+
+    def strides(x_xi, states):
+        return [planar_plant.stride(x, xi0 + 2 * (x_xi - xi0)) for x in states]
+
+    mp = MeasuredPlant(planar_plant, strides, step=1e-4, modes=None, secant=True)
+    first = mp(xi0)
+    np.testing.assert_array_equal(first.dA, planar_plant(xi0).dA)  # nothing learnt yet
+    s = np.zeros_like(xi0)
+    s[free] = 1e-3 * rng.normal(size=len(free))
+    second = mp(xi0 + s)
+    E = mp._correction
+    # the secant equation, at the first model: A_j(ξ⁰) + Σ s_k (∂A/∂ξ_k + E_k) = A_j(ξ⁰ + s)
+    pred = first.A + np.tensordot(s[free], first.dA + E, axes=1)
+    np.testing.assert_allclose(pred, second.A, atol=1e-10 * np.abs(second.A).max())
+    u = s[free] / np.linalg.norm(s[free])
+    rigid_slope = np.tensordot(u, first.dA, axes=1)
+    learnt = np.tensordot(u, first.dA + E, axes=1)
+    assert np.abs(learnt - 2 * rigid_slope).max() < 0.05 * np.abs(rigid_slope).max()
+    t = rng.normal(size=len(free))
+    t -= (t @ u) * u  # across the step
+    assert np.abs(np.tensordot(t, E, axes=1)).max() < 1e-10 * np.abs(E).max()
+    np.testing.assert_allclose(second.dA, planar_plant(xi0 + s).dA + E, rtol=0, atol=1e-12)

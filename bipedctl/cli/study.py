@@ -143,7 +143,7 @@ class Study:
         rigid.balanced_chart()  # fixes the balanced chart every model shares
         pools = self.model_strides(orbit)
         plants = [rigid] + [MeasuredPlant(rigid, pool, step=m.fd_step, modes=m.modes,
-                                          directions=self.fd_directions(m, rigid))
+                                          directions=self.fd_directions(m, rigid), secant=m.secant)
                             for m, pool in zip(self.spec.design_models, pools, strict=True)]
         return StackedPlant(plants, ["rigid", *(m.name for m in self.spec.design_models)]), pools
 

@@ -92,6 +92,9 @@ class DesignModel(Strict):
     # the FD axes: the section's physical ones (fd_step in rad, rates over √(L/g)) or the
     # rigid plant's balanced chart; default physical for rigid, balanced for the soft models
     fd_axes: Literal["physical", "balanced"] | None = None
+    # correct the rigid sensitivities the measured map borrows by Broyden's update from the
+    # models measured along the design (poincare/measured.py, MeasuredPlant._secant)
+    secant: bool = False
 
 
 class StudySpec(Strict):

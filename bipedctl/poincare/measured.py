@@ -14,7 +14,10 @@ allows: finite differences of the simulator's own stride map around its own fixe
 * The sensitivities are the rigid plant's: ∂A_j/∂ξ_k ≈ ∂A/∂ξ_k (the soft map differs from
   the rigid one mostly at the touchdown, which ξ hardly affects; the single-support flows
   that ξ acts on are the same). The BMI judges every step by the *measured* A_j at the new
-  ξ, so this approximation can slow a step down but not let a bad one through.
+  ξ, so this approximation can slow a step down but not let a bad one through. Where the
+  cycle sits far from x* it slows it to a halt (MuJoCo 20 ms, its cycle 1.37 from x*: the
+  trust region collapsed from w 5 to 2.5e-5 in five steps); ``secant`` then corrects them
+  by Broyden's update from every pair of measured models (see :meth:`MeasuredPlant._secant`).
 * A ξ at which Newton does not reach the fixed point (residual above ``accept``) gives a NaN
   model, as a fall does: A_j off the cycle is not the Jacobian of the walk the design is for.
   (Accepting it once let a design "converge" at ρ_j 0.87 on a linearization 0.06 off its
@@ -65,9 +68,12 @@ class MeasuredPlant:
     # where the first search from x* fails: walk this many strides from x* and search again
     # from where the walk is (0: never)
     settle: int = 12
+    secant: bool = False  # correct the borrowed sensitivities by Broyden's update (_secant)
     last: FixedPointReport | None = None
     _x_ref: np.ndarray | None = None
     _cache: dict = field(default_factory=dict)
+    _correction: np.ndarray | None = None  # E: ∂A_j/∂ξ ≈ ∂A/∂ξ + E (secant)
+    _previous: tuple | None = None  # (ξ_free, A_j, ∂A/∂ξ) of the last measured model
 
     @property
     def free(self) -> np.ndarray:
@@ -114,7 +120,28 @@ class MeasuredPlant:
                     x_ref, J, rep = x2, J2, rep2
         if J is not None:
             self._x_ref = x_ref
-        return self._store(key, lin, J if rep.residual <= self.accept else None, rep)
+        J = J if rep.residual <= self.accept else None
+        if self.secant and J is not None:
+            lin = self._secant(np.asarray(xi, dtype=float)[self.free], J, lin)
+        return self._store(key, lin, J, rep)
+
+    def _secant(self, xi_free: np.ndarray, J: np.ndarray, lin: Linearization) -> Linearization:
+        """lin with ∂A/∂ξ + E, E corrected by Broyden's rank-one update so that the model at the
+        last measured ξ predicts this one: with s = ξ − ξ_prev and the residual
+        R = A_j − A_j,prev − Σ_k s_k (∂A/∂ξ_k + E_k) at ξ_prev, E_k += s_k R / ‖s‖². Along every
+        step the BMI tried, the first-order model then matches what was measured; across
+        others it keeps the rigid plant's sensitivities."""
+        E = np.zeros_like(lin.dA) if self._correction is None else self._correction
+        if self._previous is not None:
+            x0, J0, dA0 = self._previous
+            step = xi_free - x0
+            ss = float(step @ step)
+            if ss > 0 and J0.shape == J.shape:
+                R = J - J0 - np.tensordot(step, dA0 + E, axes=1)
+                E = E + np.einsum("p,ij->pij", step / ss, R)
+        self._correction = E
+        self._previous = (xi_free.copy(), J.copy(), lin.dA.copy())
+        return Linearization(lin.A, lin.B, lin.C, lin.dA + E, lin.dB)
 
     def _search(self, xi: np.ndarray, x_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray | None, FixedPointReport]:
         """The damped chord-Newton search for P_j(x) = x from ``x_ref``: (the point reached,
