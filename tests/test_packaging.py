@@ -26,3 +26,16 @@ def test_wheel_contains_the_default_study_and_its_orbit(tmp_path):
                if p.is_file()}
     assert {"bipedctl/configs/studies/biped3d-exp.yaml", "bipedctl/configs/orbits/biped3d-0.6.npz"} <= shipped
     assert shipped <= names
+
+
+def test_every_shipped_study_is_a_valid_spec():
+    """Each shipped study parses, and the robot, gait and controller it names exist: a typo in
+    a study only a long design would read fails here in milliseconds."""
+    from bipedctl.config.study import load_study
+
+    studies = sorted((REPO / "configs" / "studies").glob("*.yaml"))
+    assert len(studies) > 10
+    for path in studies:
+        spec, folder = load_study(path)
+        for ref in (spec.robot, spec.gait, spec.controller):
+            assert (folder / ref).is_file(), (path.name, ref)
