@@ -4,7 +4,9 @@
 # (exp.across_models, reduced steps). The measured map borrows the rigid sensitivities and
 # corrects them by Broyden's update from the models measured along the way (secant: true;
 # without it five steps stalled at ρ 1.248 with the trust region collapsing to w 2.5e-5).
-# The design stops when both maps are stable (ρ < 0.98); about 16 min on 2 cores:
+# Quick grid (10 trials): MuJoCo 20 ms falls 4 of 10 (the touchdown design 8), but the rigid
+# stairs, footholds and masses and the compliant default ground fall more (results/README.md).
+# The design stops when both maps are stable (ρ < 0.98); about 17 min on 2 cores:
 #   bipedctl design exp configs/studies/biped3d-touchdown-mujoco.yaml \
 #       --controller results/biped3d-touchdown-h2/controller.yaml --out results/biped3d-touchdown-mujoco
 name: biped3d-touchdown-mujoco
