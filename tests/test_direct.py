@@ -112,11 +112,6 @@ def test_h2_barrier_keeps_the_minimum_inside_the_cap_with_fewer_evaluations(seed
     assert c_soft["h2_squared"] == pytest.approx(soft.final.h2_norm**2, rel=1e-9)
 
 
-def _planar_study() -> dict:
-    """The planar study's spec with its file references made absolute (to write it elsewhere)."""
-    return study_spec("biped2d-exp")
-
-
 def test_h2_target_stops_bfgs_once_it_is_met():
     """With target_h2 BFGS stops at the first iterate whose H2 norm is at most the target:
     fewer iterations than the free run, which goes lower, and the iterate before it was above."""
@@ -139,7 +134,7 @@ def test_h2_target_reduction_through_the_cli(tmp_path, orbit):
     from bipedctl.config.loader import config_path
 
     src = config_path("studies", "biped2d-exp")
-    study = _planar_study()
+    study = study_spec("biped2d-exp")
     exp = tmp_path / "exp"
     assert CliRunner().invoke(app, ["design", "exp", str(src), "--out", str(exp)]).exit_code == 0
     for r, code in ((0.3, 0), (1.0, 2)):
@@ -313,7 +308,7 @@ def test_robust_objective_through_the_cli_and_its_config_error(tmp_path, orbit):
 
     from bipedctl.cli.main import app
 
-    spec = _planar_study()
+    spec = study_spec("biped2d-exp")
     study = tmp_path / "robust.yaml"
     for method in ("bfgs", "bmi"):
         spec["exp"] = {"method": method, "objective": "stability_radius", "bfgs_iterations": 40,

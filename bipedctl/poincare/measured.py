@@ -136,11 +136,11 @@ class MeasuredPlant:
             x0, J0, dA0 = self._previous
             step = xi_free - x0
             ss = float(step @ step)
-            if ss > 0 and J0.shape == J.shape:
+            if ss > 0:  # the same ξ again (a cache miss after clearing) teaches nothing
                 R = J - J0 - np.tensordot(step, dA0 + E, axes=1)
                 E = E + np.einsum("p,ij->pij", step / ss, R)
         self._correction = E
-        self._previous = (xi_free.copy(), J.copy(), lin.dA.copy())
+        self._previous = (xi_free, J, lin.dA)  # fresh arrays of this call, never modified
         return Linearization(lin.A, lin.B, lin.C, lin.dA + E, lin.dB)
 
     def _search(self, xi: np.ndarray, x_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray | None, FixedPointReport]:
