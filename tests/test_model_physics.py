@@ -172,3 +172,54 @@ def test_impact_map_properties(model, rng, stance):
     T_minus = float(model.pinned(stance).energy(q, qd)[0])
     T_plus = float(model.pinned(new).energy(q, qd_plus)[0])
     assert T_plus <= T_minus + 1e-9
+
+
+@pytest.mark.parametrize("stance", STANCES)
+def test_impact_then_holding_the_trailing_foot_is_the_touchdown_of_both_feet(model, rng, stance):
+    """The impact ending ``stance``, then the impulse that stops the trailing foot with the new
+    one pinned, equals the simultaneous inelastic impact of both feet (solved here from the
+    floating base's KKT system): both feet at rest, the impulse balance with both impulses,
+    and more energy lost than by the single impact."""
+    new = "L" if stance == "R" else "R"
+    q, qd = random_state(model, rng)
+    single = np.array(model.pinned(stance).impact(q, qd)[0]).ravel()
+    qd_plus, imp_old = (np.array(a).ravel() for a in model.pinned(new).hold_other(q, single))
+    qe, qde_minus = (np.array(a).ravel() for a in model.pinned(stance).base(q, qd))
+    _, qde_plus = (np.array(a).ravel() for a in model.pinned(new).base(q, qd_plus))
+    rows = [AXES[a] for a in model.spec.base.translation]
+    J = np.vstack([np.array(model.floating.foot_jacobian(qe, s))[rows] for s in (new, stance)])
+    Me, ne, nc = np.array(model.floating.mass_matrix(qe)), len(qe), J.shape[0]
+    kkt = np.block([[Me, -J.T], [J, np.zeros((nc, nc))]])
+    both = np.linalg.solve(kkt, np.concatenate([Me @ qde_minus, np.zeros(nc)]))
+    np.testing.assert_allclose(qde_plus, both[:ne], atol=1e-9)
+    np.testing.assert_allclose(J @ qde_plus, 0, atol=1e-10)  # both feet at rest
+    np.testing.assert_allclose(imp_old[rows], both[ne + nc // 2:], atol=1e-8)  # the trailing foot's impulse
+    T_minus, T_single, T_both = (float(model.pinned(s).energy(q, v)[0])
+                                 for s, v in ((stance, qd), (new, single), (new, qd_plus)))
+    assert T_both <= T_single + 1e-9 <= T_minus + 2e-9
+
+
+@pytest.mark.parametrize("stance", STANCES)
+def test_double_support_holds_the_other_foot(model, rng, stance):
+    """Double support: the other foot's acceleration is zero, and the floating base's
+    equations of motion hold with the stance foot's reaction grf − F and the other's F."""
+    other = "L" if stance == "R" else "R"
+    q, qd = random_state(model, rng)
+    qd = np.array(model.pinned(stance).hold_other(q, qd)[0]).ravel()  # the other foot at rest
+    u = 20 * rng.normal(size=len(model.actuators))
+    P = model.pinned(stance)
+    qdd, F_other = (np.array(a).ravel() for a in P.double_support(q, qd, u))
+    eps = 1e-6
+    rows = [AXES[a] for a in model.spec.base.translation]
+    v_p, v_m = (np.array(P.swing_foot(q + s * eps * qd, qd + s * eps * qdd)[1]).ravel() for s in (1, -1))
+    np.testing.assert_allclose(((v_p - v_m) / (2 * eps))[rows], 0, atol=1e-6)
+    qe, qde = (np.array(a).ravel() for a in P.base(q, qd))
+    qde_p, qde_m = (np.array(P.base(q + s * eps * qd, qd + s * eps * qdd)[1]).ravel() for s in (1, -1))
+    qdde = (qde_p - qde_m) / (2 * eps)
+    F_stance = np.array(P.grf(q, qd, qdd)).ravel() - F_other
+    J_s, J_o = (np.array(model.floating.foot_jacobian(qe, s))[rows] for s in (stance, other))
+    nt = model.n_translation
+    S = np.vstack([np.zeros((nt, len(u))), model.input_matrix])
+    residual = (np.array(model.floating.mass_matrix(qe)) @ qdde + np.array(model.floating.bias(qe, qde)).ravel()
+                - S @ u - J_s.T @ F_stance[rows] - J_o.T @ F_other[rows])
+    np.testing.assert_allclose(residual, 0, atol=1e-4 * max(1.0, np.abs(S @ u).max()))

@@ -126,7 +126,7 @@ def test_h2_design_rejects_disturbances_better_than_exp(study, orbit, designed):
 
 @pytest.mark.parametrize("kwargs, x_scale, reason", [
     ({"friction": 0.02}, 1.0, "fell: friction cone left"),  # the orbit needs |F_t| / F_n up to ~0.2
-    ({}, -0.5, "fell: trailing foot pushed into the ground after impact"),  # walking backwards
+    ({}, -0.5, "fell: stance foot lifted in double support"),  # walking backwards: the trailing foot is held
     ({"min_hip_height": 5.0}, 1.0, "fell: hip too low"),
 ])
 def test_falls_end_the_run_cleanly_and_say_why(study, orbit, kwargs, x_scale, reason):

@@ -111,6 +111,14 @@ class PinnedModel:
     swing_foot: cs.Function  # (q, q̇) → (p, v) of the other foot
     forward_dynamics: cs.Function  # (q, q̇, u) → q̈
     impact: cs.Function  # Δ ending this stance (45): (q, q̇⁻) → (q̇⁺, impulse, v_lifting_foot)
+    # the other foot stopped too, by an impulse there with this foot pinned: (q, q̇) → (q̇⁺,
+    # impulse). After the impact that starts this stance it completes the inelastic touchdown
+    # of both feet (an M-orthogonal projection onto a subspace of the pinned velocities, so
+    # the two in turn are the simultaneous one), for a trailing foot that cannot lift
+    hold_other: cs.Function
+    # double support with this foot and the other on the ground: (q, q̇, u) → (q̈, F at the
+    # other foot); this foot's reaction is then grf(q, q̇, q̈) − F
+    double_support: cs.Function
 
 
 @dataclass
@@ -197,6 +205,14 @@ class RobotModel:
     def pinned(self, stance: str) -> PinnedModel:
         """The model of the stance phase with foot ``stance`` ("R" or "L") on the ground."""
         return self.stances[stance]
+
+
+def _spatial(v: cs.MX, rows: list[int]) -> cs.MX:
+    """A force or impulse on the base's translation rows as a 3-vector (zeros elsewhere)."""
+    out = cs.MX.zeros(3)
+    for i, r in enumerate(rows):
+        out[r] = v[i]
+    return out
 
 
 def build_model(spec: RobotSpec) -> RobotModel:
@@ -304,6 +320,18 @@ def build_model(spec: RobotSpec) -> RobotModel:
         pin[s]["impact"] = cs.Function(
             f"impact_{s}{new}", [qm, qdm], [qde_p[nt:], impulse, v_old],
             ["q", "qd_minus"], ["qd_plus", "impulse", "v_lifting_foot"])
+    for s in STANCES:  # the other foot held too: M q̈ + h = B u + J_oᵀ F, J_o q̈ + J̇_o q̇ = 0
+        p_o, v_o = (v[tr_rows] for v in pin[s]["swing_foot"](qm, qdm))
+        J_o = cs.jacobian(p_o, qm)
+        Mm = pin[s]["mass_matrix"](qm)
+        kkt = cs.vertcat(cs.horzcat(Mm, -J_o.T), cs.horzcat(J_o, cs.MX.zeros(nt, nt)))
+        hold = cs.solve(kkt, cs.vertcat(Mm @ qdm, cs.MX.zeros(nt)))  # M(q̇⁺ − q̇) = J_oᵀ Λ, J_o q̇⁺ = 0
+        pin[s]["hold_other"] = cs.Function(f"hold_other_{s}", [qm, qdm], [hold[:n], _spatial(hold[n:], tr_rows)],
+                                           ["q", "qd"], ["qd_plus", "impulse"])
+        sol = cs.solve(kkt, cs.vertcat(Bm @ um - pin[s]["bias"](qm, qdm), -cs.jtimes(v_o, qm, qdm)))
+        pin[s]["double_support"] = cs.Function(
+            f"double_support_{s}", [qm, qdm, um], [sol[:n], _spatial(sol[n:], tr_rows)],
+            ["q", "qd", "u"], ["qdd", "F_other"])
     model.floating = FloatingModel(**ext)
     model.stances = {s: PinnedModel(stance=s, **pin[s]) for s in STANCES}
     return model

@@ -5,6 +5,12 @@ The law is the paper's (17)-(18) (for every subsystem i, y_i = H_i (q_i − q_d,
 references cubic splines through the orbit's nodes and u*(θ) the orbit's Bézier law. It is
 integrated by an adaptive Runge–Kutta method with event location on the guard, so it shares
 neither the integrator nor the controller implementation of the Poincaré stage.
+
+Beyond the hybrid model: where the single-foot impact (and d[k]) would drive the trailing
+foot into the ground (its velocity after them points down), an impulse there stops it too, and
+a double-support phase follows, both feet held, until the trailing foot's normal force reaches
+zero and it lifts off. The stride map of the design never does this (on and near the orbit
+the trailing foot lifts at once); soft-contact simulators do it by themselves.
 """
 
 from __future__ import annotations
@@ -73,6 +79,11 @@ def hip_height_limit(model: RobotModel, orbit: Orbit, fraction: float = 0.8) -> 
     return fraction * min(heights)
 
 
+def _standing(x: np.ndarray):
+    """A solution of no duration at x: the trajectory of a walk that ends where it starts."""
+    return solve_ivp(lambda _t, y: np.zeros_like(y), (0, 0), x)
+
+
 class _Stalled(Exception):
     """One step needed more dynamics evaluations than any walk does (a near-singular state)."""
 
@@ -106,6 +117,89 @@ class RigidSimulator:
             swing_z = model.pinned(s).swing_foot(q, v)[0][2]
             dyn = cs.Function(f"dyn_{s}", [x, x0], [qdd, model.pinned(s).grf(q, v, qdd), swing_z])
             self._dyn[s] = Buffered(compiled(dyn) if compile else dyn)
+        self._compile = compile
+        self._ds: dict[str, Buffered] = {}  # double support, built when a walk first needs it
+
+    def _evaluator(self, f, start: np.ndarray):
+        """x ↦ f(x, start), memoized on the last x (the events ask for the points the
+        integrator visited) and capped at ``max_evaluations`` per phase (raises _Stalled)."""
+        memo, calls = {}, [0]
+
+        def at(x):
+            key = x.tobytes()
+            if key not in memo:
+                calls[0] += 1
+                if calls[0] > self.max_evaluations:
+                    raise _Stalled
+                memo.clear()
+                memo[key] = f(x, start)
+            return memo[key]
+        return at
+
+    def _hip_margin(self, s: str, x: np.ndarray) -> float:
+        """Hip (torso origin) height above the stance foot, less the fall limit."""
+        m, n = self.model, self.model.n
+        qe = np.array(m.pinned(s).base(x[:n], x[n:])[0]).ravel()
+        return float(qe[m.n_translation - 1]) - self.min_hip_height
+
+    def _friction_margin(self, F: np.ndarray) -> float:
+        return self.friction * F[2] - float(np.hypot(F[0], F[1]))
+
+    def _double_support_dynamics(self, s: str) -> Buffered:
+        """(x, x₀) → (q̈, stance foot's reaction, trailing foot's reaction) with both feet held."""
+        if s not in self._ds:
+            m = self.model
+            x, x0 = cs.MX.sym("x", 2 * m.n), cs.MX.sym("x0", 2 * m.n)
+            q, v = x[: m.n], x[m.n:]
+            qdd, F_other = m.pinned(s).double_support(q, v, self.laws[s].fn(x, x0))
+            f = cs.Function(f"double_support_{s}", [x, x0], [qdd, m.pinned(s).grf(q, v, qdd) - F_other, F_other])
+            self._ds[s] = Buffered(compiled(f) if self._compile else f)
+        return self._ds[s]
+
+    def _double_support(self, s: str, x0: np.ndarray):
+        """From a touchdown that left both feet at rest (stance s begins), both held until the
+        trailing foot's normal force reaches zero: (the solution or None, a fall reason or
+        None, the state at lift-off)."""
+        n = self.model.n
+        dyn = self._evaluator(self._double_support_dynamics(s), x0)
+
+        def rhs(_t, x):
+            return np.concatenate([x[n:], dyn(x)[0]])
+
+        def lift_off(_t, x):
+            return float(dyn(x)[2][2])
+
+        def force_check(foot: int, kind: str):  # foot 1: the stance foot, 2: the trailing one
+            def ev(_t, x):
+                F = dyn(x)[foot]
+                return F[2] if kind == "load" else self._friction_margin(F)
+            ev.terminal, ev.direction = True, -1
+            return ev
+
+        def low(_t, x):
+            return self._hip_margin(s, x)
+
+        lift_off.terminal, lift_off.direction = True, -1
+        low.terminal, low.direction = True, -1
+        checks = {"stance foot lifted in double support": force_check(1, "load"),
+                  "friction cone left in double support": force_check(1, "friction"),
+                  "trailing foot slipped in double support": force_check(2, "friction"), "hip too low": low}
+        if lift_off(0.0, x0) <= 0:  # the law lifts the trailing foot at once
+            return None, None, x0
+        for why, ev in checks.items():
+            if ev(0.0, x0) < 0:
+                return None, "fell: " + why, x0
+        try:
+            sol = solve_ivp(rhs, (0, 0.5 * self.T), x0, method="DOP853", rtol=self.rtol, atol=self.rtol,
+                            events=[lift_off, *checks.values()])
+        except _Stalled:
+            return None, f"fell: the integrator stalled (over {self.max_evaluations} evaluations in double support)", x0
+        if sol.status == 1 and sol.t_events[0].size:
+            return sol, None, sol.y_events[0][0]
+        if sol.status == 1:
+            why = next(w for w, e in zip(checks, sol.t_events[1:], strict=True) if e.size)
+            return sol, "fell: " + why, sol.y[:, -1]
+        return sol, "fell: stuck in double support", sol.y[:, -1]
 
     def ground_force(self, s: str, x: np.ndarray, start: np.ndarray) -> np.ndarray:
         """The stance foot's ground reaction force at x in stance s, the phase having started
@@ -116,22 +210,12 @@ class RigidSimulator:
         n = self.model.n
         return np.array(self.model.pinned(s).com(x[:n], x[n:])[1]).ravel()
 
-    def _phase(self, s: str, x0: np.ndarray, ground: float = 0.0):
+    def _phase(self, s: str, x0: np.ndarray, ground: float = 0.0, start: np.ndarray | None = None):
         """One stance phase from x0 until the swing foot reaches ``ground`` (its touchdown
-        height above the stance foot's level), or a fall."""
-        m, n = self.model, self.model.n
-        dyn = self._dyn[s]
-        memo, calls = {}, [0]
-
-        def accel_force(x):  # the events ask for the same points the integrator visited
-            key = x.tobytes()
-            if key not in memo:
-                calls[0] += 1
-                if calls[0] > self.max_evaluations:
-                    raise _Stalled
-                memo.clear()
-                memo[key] = dyn(x, x0)
-            return memo[key]
+        height above the stance foot's level), or a fall; ``start`` is the state the phase
+        began in (default x0; after a double support, the state after the touchdown)."""
+        n = self.model.n
+        accel_force = self._evaluator(self._dyn[s], x0 if start is None else start)
 
         def rhs(_t, x):
             return np.concatenate([x[n:], accel_force(x)[0]])
@@ -143,12 +227,10 @@ class RigidSimulator:
             return float(accel_force(x)[1][2])
 
         def slip(_t, x):
-            F = accel_force(x)[1]
-            return self.friction * F[2] - float(np.hypot(F[0], F[1]))
+            return self._friction_margin(accel_force(x)[1])
 
-        def low(_t, x):  # hip (torso origin) height above the stance foot
-            qe = np.array(m.pinned(s).base(x[:n], x[n:])[0]).ravel()
-            return float(qe[m.n_translation - 1]) - self.min_hip_height
+        def low(_t, x):
+            return self._hip_margin(s, x)
 
         guard.terminal, guard.direction = True, -1
         checks = {"stance foot lifted": lift, "friction cone left": slip, "hip too low": low}
@@ -156,7 +238,7 @@ class RigidSimulator:
             ev.terminal, ev.direction = True, -1
         for why, ev in checks.items():  # the events see crossings only, not a start outside
             if ev(0.0, x0) < 0:
-                return solve_ivp(rhs, (0, 0), x0), "fell: " + why
+                return _standing(x0), "fell: " + why
 
         def fall(events: list[np.ndarray]) -> str:  # the reason of the check that fired
             return "fell: " + next(why for why, e in zip(checks, events, strict=True) if e.size)
@@ -165,7 +247,7 @@ class RigidSimulator:
             return self._integrate(rhs, guard, checks, fall, x0)
         except _Stalled:
             why = f"fell: the integrator stalled (over {self.max_evaluations} dynamics evaluations in one step)"
-            return solve_ivp(lambda _t, x: np.zeros_like(x), (0, 0), x0), why
+            return _standing(x0), why
 
     def _integrate(self, rhs, guard, checks, fall, x0):
         # the swing foot starts on the ground: only count the guard after it has lifted
@@ -195,6 +277,7 @@ class RigidSimulator:
         x = (self.x_star if x0 is None else np.asarray(x0, dtype=float)).copy()
         samples, ts, xs, stances, bases = [x.copy()], [], [], [], []
         s, reason, done = "R", "completed", 0  # x is the pre-impact state ending stance s
+        double_supports = 0  # touchdowns the trailing foot could not leave at once
         foot = np.zeros(3)  # world position of the current stance foot
         stop = deadline(time_limit)
         for k in range(steps):
@@ -202,14 +285,23 @@ class RigidSimulator:
                 reason = TIMED_OUT
                 break
             new = OTHER[s]
-            qd_plus, _, v_lift = (np.array(a).ravel() for a in m.pinned(s).impact(x[:n], x[n:]))
-            if v_lift[2] < 0:
-                reason = "fell: trailing foot pushed into the ground after impact"
-                break
+            qd_plus = np.array(m.pinned(s).impact(x[:n], x[n:])[0]).ravel()
             xp = np.concatenate([x[:n], qd_plus])
             if disturbances is not None and new == "R":
                 xp[n:] += disturbances[k // 2]
-            sol, why = self._phase(new, xp, 0.0 if ground is None else float(ground[k]))
+            # a trailing foot driven into the ground is stopped there too: double support
+            both = float(np.array(m.pinned(new).swing_foot(xp[:n], xp[n:])[1])[2, 0]) < 0
+            if both:
+                xp[n:] = np.array(m.pinned(new).hold_other(xp[:n], xp[n:])[0]).ravel()
+                double_supports += 1
+            ds, why, x_lift = self._double_support(new, xp) if both else (None, None, xp)
+            if not why:
+                sol, why = self._phase(new, x_lift, 0.0 if ground is None else float(ground[k]), start=xp)
+                if ds is not None:
+                    sol.t = np.concatenate([ds.t, ds.t[-1] + sol.t[1:]])
+                    sol.y = np.hstack([ds.y, sol.y[:, 1:]])
+            else:
+                sol = ds if ds is not None else _standing(xp)
             if keep_trajectories:
                 ts.append(sol.t)
                 xs.append(sol.y)
@@ -229,7 +321,7 @@ class RigidSimulator:
         dist = np.linalg.norm(samples - self.x_star, axis=1)
         dv = np.array([np.linalg.norm(self._vcom("R", xk) - self.v_star) for xk in samples])
         return SimulationResult(done, reason != "completed", reason, samples, dist, dv, ts, xs, stances,
-                                base_translations=bases)
+                                extras={"double_supports": double_supports}, base_translations=bases)
 
     def next_touchdown(self, x0: np.ndarray) -> np.ndarray | None:
         """From x0 on S_{R→L}, the state at the next R→L touchdown (one stride of the return
