@@ -100,8 +100,12 @@ def test_default_grid_is_the_issues():
     g = load_grid(None)
     assert g.trials == 10 and g.steps == 100 and g.perturb == 0.01
     models = [c.model for c in g.cells]
-    # the issue's 5 MuJoCo contacts and a near-rigid one (1 mm feet) beside them
-    assert models.count("compliant") == 7 and models.count("mujoco") == 6
+    # the issue's 5 MuJoCo contacts, a near-rigid one (1 mm feet) beside them, and near-rigid
+    # MuJoCo under the rigid cells' σ = 1e-2 and ±10% masses
+    assert models.count("compliant") == 7 and models.count("mujoco") == 8
+    near_rigid = [c for c in g.cells if c.model == "mujoco" and c.contact.get("foot_radius") == 0.001]
+    rigid_checks = {(c.disturbance, c.mass_error) for c in near_rigid if c.contact.get("friction") == 0.6}
+    assert rigid_checks == {(1e-2, 0.0), (0.0, 0.1)}
 
 
 @pytest.mark.parametrize("name", ["default", "fast", "disturbance-sweep"])

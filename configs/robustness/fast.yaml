@@ -20,6 +20,11 @@ cells:
   # to the project's point feet; the 1 cm spheres above roll about 5 mm per step, which helps
   # some designs (the soft-landing exp walks 1 ms with them and falls with these) and not others
   - {name: mujoco-1ms-r1mm, model: mujoco, contact: {time_constant: 0.001, foot_radius: 0.001, friction: 1.0, timestep: 0.0001, control_period: 0.00025}}
+  # the two rigid cells with the most falls, in code we did not write: near-rigid MuJoCo with
+  # the rigid cells' friction (the gait's µ 0.6), impact-velocity disturbances σ = 1e-2 after
+  # every L→R switch, and the ±10% masses (in MuJoCo too, the law and orbit stay the design's)
+  - {name: mujoco-1ms-r1mm-d1e-2, model: mujoco, disturbance: 1.0e-2, contact: {time_constant: 0.001, foot_radius: 0.001, friction: 0.6, timestep: 0.0001, control_period: 0.00025}}
+  - {name: mujoco-1ms-r1mm-mass10, model: mujoco, mass_error: 0.1, contact: {time_constant: 0.001, foot_radius: 0.001, friction: 0.6, timestep: 0.0001, control_period: 0.00025}}
   - {name: mass-10pct, model: rigid, mass_error: 0.1}
   - {name: saturation, model: rigid, torque_limit: gait, disturbance: 1.0e-3}
   # rigid ground that is not flat: stairs of ±2 mm per step, and footholds at heights
