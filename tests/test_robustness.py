@@ -144,19 +144,48 @@ def test_unknown_cells_exit_2_and_write_nothing(tmp_path):
     assert "Traceback" not in res.output and not out.exists()
 
 
-def test_mismatch_cells_run_the_designs_law_on_the_perturbed_robot(study, orbit, rng):
-    """The ±10% cell simulates the perturbed robot with the design's own law: its references'
-    derivatives (and a contact guard's ground force) come from the design's model."""
+@pytest.mark.parametrize("model", ["rigid", "compliant", "mujoco"])
+def test_mismatch_cells_run_the_designs_law_on_the_perturbed_robot(tmp_path, orbit, model, rng):
+    """The ±10% cells simulate the perturbed robot with the design's own law in every
+    simulator: the contact guard's ground force comes from the design's model, so the law
+    equals the nominal simulator's and differs from one built on the perturbed robot (at a
+    state off the orbit where the guard acts)."""
+    import yaml
+    from specs import study_spec
+
     from bipedctl.cli.simulate import make_simulator
     from bipedctl.model import build_model
+    from bipedctl.sim.law import PhaseLaw
 
-    robot = build_model(perturbed_robot(study.model.spec, 0.1, rng))
-    nominal = make_simulator(study, orbit, study.layout.xi0, "rigid")
-    mismatch = make_simulator(study, orbit, study.layout.xi0, "rigid", robot=robot)
+    if model == "mujoco":
+        pytest.importorskip("mujoco")
+    ctl = yaml.safe_load(config_path("controllers", "biped2d").read_text())
+    ctl["contact_guard"] = {"normal_force": 0.1, "friction": 0.5}
+    (tmp_path / "ctl.yaml").write_text(yaml.safe_dump(ctl))
+    spec = study_spec("biped2d-exp") | {"controller": str(tmp_path / "ctl.yaml")}
+    (tmp_path / "study.yaml").write_text(yaml.safe_dump(spec))
+    st = Study.open(tmp_path / "study.yaml")  # the planar study with the guard: the same orbit
+    robot = build_model(perturbed_robot(st.model.spec, 0.1, rng))
+    contact = load_grid(None).cells[0].contact_spec() if model == "rigid" else None
+    nominal = make_simulator(st, orbit, st.layout.xi0, model, contact)
+    mismatch = make_simulator(st, orbit, st.layout.xi0, model, contact, robot=robot)
     assert mismatch.model is robot
+
+    def law(sim, s):
+        f = sim.laws[s]
+        return getattr(f, "fn", f)
+
     for s in ("R", "L"):
-        x = orbit.phase(s).nodes[:, 7] + 1e-2
-        assert np.array_equal(np.array(mismatch.laws[s].fn(x, x)), np.array(nominal.laws[s].fn(x, x)))
+        start = orbit.phase(s).nodes[:, 0]
+        x = orbit.phase(s).nodes[:, 7].copy()
+        x[st.model.n:] += 2.0  # far off the orbit: the guard changes the torques
+        own = PhaseLaw(robot, orbit, st.layout, s, st.layout.xi0).fn
+        if model == "mujoco":  # the laws are buffered: call them as the simulator does
+            u, u0 = mismatch.laws[s](x, start)[0], nominal.laws[s](x, start)[0]
+        else:
+            u, u0 = (np.array(law(sim, s)(x, start)).ravel() for sim in (mismatch, nominal))
+        np.testing.assert_array_equal(u, u0)
+        assert np.abs(u - np.array(own(x, start)).ravel()).max() > 1e-6
 
 
 @pytest.mark.parametrize("model", ["rigid", "compliant", "mujoco"])

@@ -59,11 +59,11 @@ def make_simulator(st: Study, orbit, xi, model: str = "rigid", contact=None, ste
     stay the design's)."""
     plant = robot or st.model
     if model == "compliant":
-        return CompliantSimulator(plant, orbit, st.layout, xi, contact, torque_limit=torque_limit)
+        return CompliantSimulator(plant, orbit, st.layout, xi, contact, torque_limit=torque_limit, law_model=st.model)
     if model == "mujoco":
         if torque_limit is not None:
             contact = (contact or MujocoContactSpec()).model_copy(update={"torque_limit": torque_limit})
-        return MujocoSimulator(plant, orbit, st.layout, xi, contact)
+        return MujocoSimulator(plant, orbit, st.layout, xi, contact, law_model=st.model)
     friction = load_gait(st.paths["gait"]).friction
     return RigidSimulator(plant, orbit, st.layout, xi, friction=friction, torque_limit=torque_limit,
                           compile=steps >= 40 and robot is None,  # compiling pays off from ~40 steps

@@ -43,9 +43,10 @@ class CompliantSimulator:
     def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout, xi: np.ndarray,
                  contact: ContactSpec | None = None, min_hip_height: float | None = None,
                  chunk: float = 0.05, laws: dict[str, cs.Function] | None = None,
-                 torque_limit: float | None = None) -> None:
+                 torque_limit: float | None = None, law_model: RobotModel | None = None) -> None:
         """``laws`` (stance → u(x)) replaces the designed θ-based laws, e.g. for a drop test;
-        ``torque_limit`` saturates the designed laws (see PhaseLaw)."""
+        ``torque_limit`` saturates the designed laws (see PhaseLaw); ``law_model`` as in
+        :func:`~bipedctl.sim.law.stance_laws`."""
         self.model, self.orbit = model, orbit
         self.contact = in_robot_units(contact or ContactSpec(), model.spec)
         c = self.contact
@@ -56,7 +57,8 @@ class CompliantSimulator:
         self.T = orbit.T
         self.min_hip_height = hip_height_limit(model, orbit) if min_hip_height is None else min_hip_height
         self.x_star = orbit.x_star
-        laws, self.starts = stance_laws(model, orbit, layout, xi, torque_limit, laws)
+        laws, self.starts = stance_laws(model, orbit, layout, xi, torque_limit, laws, law_model)
+        self.laws = laws  # stance → u(x, x₀), compiled into the dynamics below
         X = cs.MX.sym("X", 2 * ne + 4)
         qe, qde, z = X[:ne], X[ne:2 * ne], X[2 * ne:]
         stance = cs.MX.sym("left_stance")  # 0: right-stance law, 1: left-stance law

@@ -142,12 +142,14 @@ def posture_law(model: RobotModel, q_ref: np.ndarray, kp: float, kd: float) -> c
 
 
 def stance_laws(model: RobotModel, orbit: Orbit, layout: ControllerLayout, xi, torque_limit=None,
-                laws: dict[str, cs.Function] | None = None) -> tuple[dict[str, cs.Function], dict[str, np.ndarray]]:
+                laws: dict[str, cs.Function] | None = None,
+                law_model: RobotModel | None = None) -> tuple[dict[str, cs.Function], dict[str, np.ndarray]]:
     """The soft-contact simulators' laws u(x, x₀) per stance (``laws`` replacing the designed
     ones, e.g. for a drop test) and the start state x₀ each phase has before a first switch
-    (the orbit's own: no correction)."""
+    (the orbit's own: no correction). ``law_model`` is the robot the law is built on where it
+    is not the simulated one (model mismatch: the contact guard's model is the design's)."""
     fns = ({s: with_start(f) for s, f in laws.items()} if laws else
-           {s: PhaseLaw(model, orbit, layout, s, xi, torque_limit).fn for s in ("R", "L")})
+           {s: PhaseLaw(law_model or model, orbit, layout, s, xi, torque_limit).fn for s in ("R", "L")})
     return fns, {s: orbit.phase(s).nodes[:, 0].copy() for s in ("R", "L")}
 
 

@@ -51,7 +51,7 @@ class MujocoSimulator:
 
     def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout, xi: np.ndarray,
                  contact: MujocoContactSpec | None = None, min_hip_height: float | None = None,
-                 laws: dict[str, cs.Function] | None = None) -> None:
+                 laws: dict[str, cs.Function] | None = None, law_model: RobotModel | None = None) -> None:
         mj = self.mujoco = import_mujoco()
         self.model, self.orbit = model, orbit
         self.contact = c = in_robot_units(contact or MujocoContactSpec(), model.spec)
@@ -61,7 +61,7 @@ class MujocoSimulator:
         self.free = uses_free_joint(model.spec)
         self.base_map = BaseMap.of(model.spec) if self.free else None
         self._from_mujoco = Buffered(self.base_map.from_mujoco_function(self.n - 3)) if self.free else None
-        laws, self.starts = stance_laws(model, orbit, layout, xi, c.torque_limit, laws)
+        laws, self.starts = stance_laws(model, orbit, layout, xi, c.torque_limit, laws, law_model)
         self.laws = {s: Buffered(f) for s, f in laws.items()}
         self.feet = [mj.mj_name2id(self.mj, mj.mjtObj.mjOBJ_GEOM, FOOT_GEOM[s]) for s in ("right", "left")]
         self.substeps = max(1, round(c.control_period / c.timestep))
