@@ -3,6 +3,7 @@ against finite differences on random entries, and the whole exp design through t
 followed by short rigid and compliant walks."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -104,3 +105,32 @@ def test_heading_free_controller_is_designed_on_the_quotient(setup):
     np.testing.assert_allclose(np.sort(np.abs(np.linalg.eigvals(lin.A))), full, rtol=1e-8, atol=1e-10)
     # the nonlinear map: the rotated fixed point is a fixed point
     np.testing.assert_allclose(quotient.stride(orbit.x_star + 0.1 * e, xi), orbit.x_star + 0.1 * e, atol=1e-7)
+
+
+def test_h2_step_on_the_3d_plant_solves_with_an_exact_bound(setup):
+    """The first H2 step of the shipped 3D H2 design (from the shipped exp design, ρ 0.649):
+    its Gramian is numerically singular (A has three zero singular values), which left every
+    step at Ipopt's cap with ε ≈ 0. With the regularized equality form it solves to Ipopt's
+    tolerance, µ is the Lyapunov H2² of the step's model, and the step is the reduced step's
+    optimum to 1e-3."""
+    from scipy.linalg import solve_discrete_lyapunov
+
+    from bipedctl.bmi import H2StepSolver, h2_norm
+    from bipedctl.bmi.iterate import _scaled
+    from bipedctl.bmi.nonsmooth import ReducedH2Step
+
+    start = Path(__file__).resolve().parents[1] / "results" / "biped3d-exp" / "controller.yaml"
+    if not start.is_file():
+        pytest.skip("the shipped exp design is not in this checkout")
+    st, _, plant = setup
+    st = Study.open(STUDY, start)
+    lin = _scaled(plant(st.layout.xi0), st.layout.parameter_scale[plant.free])
+    assert np.linalg.svd(lin.A, compute_uv=False)[-3:].max() < 1e-12 * np.linalg.norm(lin.A, 2)
+    step = H2StepSolver(lin.n, lin.p, lin.B.shape[1], lin.C.shape[0], w=0.1).solve(lin)
+    assert step.solver_success and step.rho_hat < 1, step.solver_status
+    A, B = lin.A_hat(step.dxi), lin.B_hat(step.dxi)
+    assert step.mu == pytest.approx(h2_norm(A, B, lin.C) ** 2, rel=1e-9)
+    np.testing.assert_allclose(step.W, solve_discrete_lyapunov(A, B @ B.T), rtol=1e-9, atol=1e-9)
+    best = ReducedH2Step(w=0.1).solve(lin)
+    assert best.objective <= step.objective <= best.objective * (1 + 1e-3)
+    assert step.objective < 0.5 * 0.1 * h2_norm(lin.A, lin.B, lin.C) ** 2

@@ -221,7 +221,6 @@ class _H2Form(NamedTuple):
 
     solver: cs.Function
     lbx: np.ndarray
-    mu: cs.Function  # (x, C) ↦ µ = trace(C P Cᵀ)
     derivatives: LyapunovDerivatives
     callbacks: dict  # nlpsol's jac_g / hess_lag, referenced for the solver's lifetime
 
@@ -234,20 +233,38 @@ class H2StepSolver:
     optimum; fast and accurate) first, and, when Ipopt does not solve that one to a stable
     Â, the slack form P − ÂPÂᵀ − B̂B̂ᵀ − εI = RRᵀ (slower, degenerate at the optimum, but
     it recovers the starts where the equality form stalls). Each NLP is built once, the
-    slack form only when first needed."""
+    slack form only when first needed.
+
+    Why ε is 1e-3 (in the step's units, where the start's H2² is 1) and not ~0: the
+    controllability Gramian of a stride map is singular. On the 3D default study A has
+    three zero singular values (the impact map), (A, B) reaches 14 of the 17 directions, and
+    the Gramian's eigenvalues run from 1e4 to 1e-12 along a subspace that turns with ξ (12°
+    to 50° between the shipped designs). P = LLᵀ then needs vanishing pivots at the optimum
+    and Ipopt never converged (every 3D step at its cap, µ no bound: 31.6 against a true
+    H2² of 36.4). With ε = 1e-3 the first 3D step solves in 86 iterations to a step
+    objective 5e-4 above the reduced step's optimum (2.5928 against 2.5916), where ε = 1e-10
+    ended at 3000 iterations at 4.39. A second solve warm-started at ``refine_eps`` removes
+    ε's bias where the Gramian is not singular (random families: 1e-3 → 1e-7 relative) and
+    is kept only when it solves and lowers the true objective. µ, the objective and the
+    certificate P are then those of the Lyapunov solution at Â(Δξ*), B̂(Δξ*) itself: the
+    bound is the true H2² of the step's model, whatever ε."""
 
     def __init__(self, n: int, p: int, nd: int, nc: int, *, w: float = 0.1,
-                 eps: float = 1e-10, max_iter: int = 300) -> None:
+                 eps: float = 1e-3, refine_eps: float | None = 1e-6, max_iter: int = 300,
+                 refine_iter: int = 100) -> None:
         self.n, self.p, self.nd, self.nc, self.w, self.eps = n, p, nd, nc, w, eps
+        self.refine_eps, self.refine_iter = refine_eps, refine_iter
         self.max_iter = max_iter
         self._m = n * (n + 1) // 2
-        self._forms: dict[bool, _H2Form] = {}
+        self._forms: dict[tuple[bool, float], _H2Form] = {}
         self._form(slack=False)
 
-    def _form(self, slack: bool) -> _H2Form:
-        if slack in self._forms:
-            return self._forms[slack]
+    def _form(self, slack: bool, eps: float | None = None) -> _H2Form:
+        eps = self.eps if eps is None else eps
+        if (slack, eps) in self._forms:
+            return self._forms[slack, eps]
         n, p, nd, nc, m = self.n, self.p, self.nd, self.nc, self._m
+        max_iter = self.max_iter if eps == self.eps else self.refine_iter
         dxi, lL, lR = cs.SX.sym("dxi", p), cs.SX.sym("lL", m), cs.SX.sym("lR", m if slack else 0)
         vecA, dA = cs.SX.sym("vecA", n * n), cs.SX.sym("dA", n * n, p)
         vecB, dB = cs.SX.sym("vecB", n * nd), cs.SX.sym("dB", n * nd, p)
@@ -256,7 +273,7 @@ class H2StepSolver:
         B_hat = cs.reshape(vecB + dB @ dxi, n, nd)
         L = _lower(lL, n)
         P = L @ L.T
-        lyap = P - A_hat @ P @ A_hat.T - B_hat @ B_hat.T - self.eps * cs.SX.eye(n)
+        lyap = P - A_hat @ P @ A_hat.T - B_hat @ B_hat.T - eps * cs.SX.eye(n)
         if slack:
             R = _lower(lR, n)
             lyap = lyap - R @ R.T
@@ -267,17 +284,17 @@ class H2StepSolver:
         winv = cs.SX.sym("winv")
         nlp = {"x": x, "p": cs.vertcat(vecA, cs.vec(dA), vecB, cs.vec(dB), cs.vec(Cm), winv),
                "f": mu + winv * cs.dot(dxi, dxi), "g": _lower_entries(lyap, n)}
-        deriv = LyapunovDerivatives(Layout(n, p, False, False, slack, 0.0), self._parse, self.eps)
+        deriv = LyapunovDerivatives(Layout(n, p, False, False, slack, 0.0), self._parse, eps)
         callbacks = nlp_derivatives(nlp, deriv)
         solver = cs.nlpsol(f"h2_step_{'slack' if slack else 'eq'}", "ipopt", nlp,
-                           {**_IPOPT, "ipopt.max_iter": self.max_iter, **callbacks})
+                           {**_IPOPT, "ipopt.max_iter": max_iter, **callbacks})
         lbx = -np.inf * np.ones(x.shape[0])
         for k in _diag_positions(n):
             lbx[p + k] = 0.0
             if slack:
                 lbx[p + m + k] = 0.0
-        self._forms[slack] = _H2Form(solver, lbx, cs.Function("mu", [x, Cm], [mu]), deriv, callbacks)
-        return self._forms[slack]
+        self._forms[slack, eps] = _H2Form(solver, lbx, deriv, callbacks)
+        return self._forms[slack, eps]
 
     def _parse(self, params: np.ndarray) -> StepData:
         n, p, nd, nc = self.n, self.p, self.nd, self.nc
@@ -298,32 +315,39 @@ class H2StepSolver:
             alt = self._attempt(True, lin, dxi0, w)
             if alt.rho_hat < 1 and (res.rho_hat >= 1 or alt.objective < res.objective):
                 res = alt
+        if self.refine_eps is not None and res.solver_success and res.rho_hat < 1:
+            fine = self._attempt(False, lin, res.dxi, w, self.refine_eps)
+            if fine.solver_success and fine.rho_hat < 1 and fine.objective < res.objective:
+                res = dataclasses.replace(fine, iterations=res.iterations + fine.iterations)
         return dataclasses.replace(res, seconds=time.perf_counter() - t0)
 
-    def _attempt(self, slack: bool, lin: Linearization, dxi0: np.ndarray, w: float) -> StepResult:
-        form = self._form(slack)
-        solver, lbx, mu_fn = form.solver, form.lbx, form.mu
+    def _attempt(self, slack: bool, lin: Linearization, dxi0: np.ndarray, w: float,
+                 eps: float | None = None) -> StepResult:
+        form = self._form(slack, eps)
+        eps = self.eps if eps is None else eps
+        solver, lbx = form.solver, form.lbx
         n, p = self.n, self.p
         A0, B0 = lin.A_hat(dxi0), lin.B_hat(dxi0)
         # scale: with B/σ, σ² = the H2² of the start, P and µ are O(1) (µ = σ² µ̃, w̃ = w σ²)
         sigma = np.sqrt(max(np.trace(lin.C @ solve_discrete_lyapunov(A0, B0 @ B0.T) @ lin.C.T), 1e-300))
         B0s = B0 / sigma
         q = max(1e-6, 1e-6 * np.trace(B0s @ B0s.T) / n) if slack else 0.0
-        P0 = solve_discrete_lyapunov(A0, B0s @ B0s.T + (q + self.eps) * np.eye(n))
+        P0 = solve_discrete_lyapunov(A0, B0s @ B0s.T + (q + eps) * np.eye(n))
         x0 = [dxi0, _lower_vec(_chol(P0))] + ([_lower_vec(np.sqrt(q) * np.eye(n))] if slack else [])
         params = np.concatenate([lin.A.ravel(order="F"), _stack_F(lin.dA),
                                  lin.B.ravel(order="F") / sigma, _stack_F(lin.dB) / sigma,
                                  lin.C.ravel(order="F"), [1 / (w * sigma**2)]])
         sol = solver(x0=np.concatenate(x0), p=params, lbx=lbx, lbg=0, ubg=0)
         stats = solver.stats()
-        x = np.array(sol["x"]).ravel()
-        dxi = x[:p]
-        L = np.zeros((n, n))
-        for k, (i, j) in enumerate(_tril_index(n)):
-            L[i, j] = x[p + k] * sigma
-        mu = float(mu_fn(np.concatenate([dxi, x[p:] * sigma]), lin.C))
+        dxi = np.array(sol["x"]).ravel()[:p]
+        A, B = lin.A_hat(dxi), lin.B_hat(dxi)
+        rho = spectral_radius(A)
+        # the certificate: the Gramian of the step's model itself (µ its exact H2², the bound
+        # (32)-(36) attained), not the NLP's regularized P
+        P = solve_discrete_lyapunov(A, B @ B.T) if rho < 1 else np.full((n, n), np.nan)
+        mu = float(np.trace(lin.C @ P @ lin.C.T)) if rho < 1 else np.inf
         return StepResult(
-            dxi=dxi, mu=mu, eta=float(dxi @ dxi), W=L @ L.T,
+            dxi=dxi, mu=mu, eta=float(dxi @ dxi), W=P,
             solver_status=stats["return_status"] + (" (slack form)" if slack else ""),
             solver_success=bool(stats["success"]), iterations=int(stats["iter_count"]), seconds=0.0,
-            rho_hat=spectral_radius(lin.A_hat(dxi)), objective=w * mu + float(dxi @ dxi))
+            rho_hat=rho, objective=w * mu + float(dxi @ dxi))
