@@ -245,7 +245,8 @@ class H2StepSolver:
     objective 5e-4 above the reduced step's optimum (2.5928 against 2.5916), where ε = 1e-10
     ended at 3000 iterations at 4.39. A second solve warm-started at ``refine_eps`` removes
     ε's bias where the Gramian is not singular (random families: 1e-3 → 1e-7 relative) and
-    is kept only when it solves and lowers the true objective. µ, the objective and the
+    is kept only when it solves and lowers the true objective; a start where ε = 1e-3 does
+    not solve is tried at 10ε before the slack form. µ, the objective and the
     certificate P are then those of the Lyapunov solution at Â(Δξ*), B̂(Δξ*) itself: the
     bound is the true H2² of the step's model, whatever ε."""
 
@@ -264,7 +265,7 @@ class H2StepSolver:
         if (slack, eps) in self._forms:
             return self._forms[slack, eps]
         n, p, nd, nc, m = self.n, self.p, self.nd, self.nc, self._m
-        max_iter = self.max_iter if eps == self.eps else self.refine_iter
+        max_iter = self.refine_iter if eps == self.refine_eps else self.max_iter
         dxi, lL, lR = cs.SX.sym("dxi", p), cs.SX.sym("lL", m), cs.SX.sym("lR", m if slack else 0)
         vecA, dA = cs.SX.sym("vecA", n * n), cs.SX.sym("dA", n * n, p)
         vecB, dB = cs.SX.sym("vecB", n * nd), cs.SX.sym("dB", n * nd, p)
@@ -311,9 +312,12 @@ class H2StepSolver:
             raise ValueError("the H2 step starts from an exponentially stable design (ρ(A) < 1)")
         t0 = time.perf_counter()
         res = self._attempt(False, lin, dxi0, w)
-        if not (res.solver_success and res.rho_hat < 1):
-            alt = self._attempt(True, lin, dxi0, w)
-            if alt.rho_hat < 1 and (res.rho_hat >= 1 or alt.objective < res.objective):
+        # where it does not solve: the equality form regularized ten times more, then the slack form
+        for slack, eps in ((False, 10 * self.eps), (True, None)):
+            if res.solver_success and res.rho_hat < 1:
+                break
+            alt = self._attempt(slack, lin, dxi0, w, eps)
+            if alt.rho_hat < 1 and (res.rho_hat >= 1 or alt.solver_success or alt.objective < res.objective):
                 res = alt
         if self.refine_eps is not None and res.solver_success and res.rho_hat < 1:
             fine = self._attempt(False, lin, res.dxi, w, self.refine_eps)
