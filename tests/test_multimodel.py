@@ -172,6 +172,10 @@ def test_matched_channels_and_rounds(planar_plant, study):
     ("design_models:\n  - {name: a, model: rigid, contact: {foot_radius: 0.01}}\n", "design_models[0].contact"),
     ("design_models:\n  - {name: a, model: mujoco, fd_axes: chart}\n", "design_models[0].fd_axes"),
     ("h2: {barrier: -1.0}\n", "h2.barrier: Input should be greater than or equal to 0"),
+    ("design_models:\n  - {name: a, model: rigid, mass_error: -0.1}\n", "design_models[0].mass_error"),
+    ("design_models:\n  - {name: a, model: rigid, mass_error: 1.0}\n", "design_models[0].mass_error"),
+    ("design_models:\n  - {name: a, model: rigid, seed: -1}\n", "design_models[0].seed"),
+    ("design_models:\n  - {name: a, model: rigid, newton: 0}\n", "design_models[0].newton"),
 ])
 def test_bad_design_models_exit_2_and_write_nothing(tmp_path, extra, key):
     from typer.testing import CliRunner
@@ -373,3 +377,34 @@ def test_the_secant_update_learns_the_measured_sensitivity_along_the_step(planar
     t -= (t @ u) * u  # across the step
     assert np.abs(np.tensordot(t, E, axes=1)).max() < 1e-10 * np.abs(E).max()
     np.testing.assert_allclose(second.dA, planar_plant(xi0 + s).dA + E, rtol=0, atol=1e-12)
+
+
+def test_a_sample_robot_design_model_walks_the_perturbed_robot_with_the_designs_law(study, orbit):
+    """``mass_error`` and ``seed``: the pool's strides are those of the robot perturbed as the
+    ±10% cells perturb theirs (that seed's draw), walked by the law built on the study's
+    robot; the nominal design model's stride from x* stays on the orbit."""
+    from bipedctl.config.study import DesignModel
+    from bipedctl.model import build_model
+    from bipedctl.model.mismatch import perturbed_robot
+    from bipedctl.sim.rigid import RigidSimulator
+    from bipedctl.sim.strides import ParallelStrides
+
+    m = DesignModel(name="heavy", model="rigid", mass_error=0.1, seed=7)
+    robot = study.design_robot(m)
+    want = perturbed_robot(study.model.spec, 0.1, np.random.default_rng(7))
+    assert [lk.mass for lk in robot.spec.links] == [lk.mass for lk in want.links] != \
+        [lk.mass for lk in study.model.spec.links]
+    assert study.design_robot(DesignModel(name="n", model="rigid")) is study.model
+    xi = study.layout.xi0
+    pool = ParallelStrides(robot, orbit, study.layout, None, workers=1, law_model=study.model)
+    nominal = ParallelStrides(study.model, orbit, study.layout, None, workers=1)
+    try:
+        (y,) = pool(xi, [orbit.x_star])
+        (y0,) = nominal(xi, [orbit.x_star])
+    finally:
+        pool.close()
+        nominal.close()
+    ref = RigidSimulator(build_model(want), orbit, study.layout, xi, law_model=study.model).next_touchdown(orbit.x_star)
+    np.testing.assert_allclose(y, ref, atol=1e-6)
+    np.testing.assert_allclose(y0, orbit.x_star, atol=1e-5)
+    assert np.abs(y - orbit.x_star).max() > 1e-3

@@ -9,12 +9,12 @@ from test_pipeline_planar import STUDY
 from typer.testing import CliRunner
 
 from bipedctl.cli.main import app
-from bipedctl.cli.robustness import perturbed_robot
 from bipedctl.cli.study import Study
 from bipedctl.config.loader import config_path
 from bipedctl.config.robustness import load_grid
 from bipedctl.control.layout import controller_yaml
 from bipedctl.model import load_robot
+from bipedctl.model.mismatch import perturbed_robot
 
 runner = CliRunner()
 

@@ -67,7 +67,7 @@ def contact_models(st: Study, orbit, plant) -> dict:
     try:
         for m, pool in zip(st.spec.design_models, pools, strict=True):
             out[m.name] = {"model": m.model} | cycle_shift(plant, pool, st.layout.xi0, m.fd_step,
-                                                           st.fd_directions(m, plant))
+                                                           st.fd_directions(m, plant), m.newton)
     finally:
         for pool in pools:
             pool.close()

@@ -19,11 +19,11 @@ from bipedctl.cli.common import console, handles_bad_input, is_terminal, write_a
 from bipedctl.cli.simulate import check_model, make_simulator
 from bipedctl.cli.study import Study
 from bipedctl.config.errors import ConfigError
-from bipedctl.config.robot import RobotSpec
 from bipedctl.config.robustness import Cell, RobustnessGrid, load_grid
 from bipedctl.gait import load_gait
 from bipedctl.gait.scales import GaitScale
 from bipedctl.model import build_model
+from bipedctl.model.mismatch import perturbed_robot
 from bipedctl.model.robot import TORSO_ROLES
 from bipedctl.parallel import completed
 from bipedctl.report.meta import provenance
@@ -31,16 +31,6 @@ from bipedctl.report.plots import save_png
 from bipedctl.sim.switching import TIMED_OUT
 
 _OPEN: dict = {}  # per worker process: (study, controller) → (Study, orbit)
-
-
-def perturbed_robot(spec: RobotSpec, error: float, rng: np.random.Generator) -> RobotSpec:
-    """Every link's mass and inertia scaled by independent factors U(1 − error, 1 + error)."""
-    links = []
-    for lk in spec.links:
-        fm, fi = rng.uniform(1 - error, 1 + error, size=2)
-        inertia = tuple(tuple(fi * v for v in row) for row in lk.inertia)
-        links.append(lk.model_copy(update={"mass": fm * lk.mass, "inertia": inertia}))
-    return spec.model_copy(update={"links": links})
 
 
 def _open(study: Path | None, controller: Path | None):

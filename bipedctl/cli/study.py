@@ -109,9 +109,19 @@ class Study:
         from bipedctl.sim.strides import ParallelStrides
 
         spec = {"compliant": ContactSpec, "mujoco": MujocoContactSpec}
-        return [ParallelStrides(self.model, orbit, self.layout,
-                                spec[m.model].model_validate(m.contact) if m.model in spec else None)
+        return [ParallelStrides(self.design_robot(m), orbit, self.layout,
+                                spec[m.model].model_validate(m.contact) if m.model in spec else None,
+                                law_model=self.model)
                 for m in self.spec.design_models]
+
+    def design_robot(self, m) -> RobotModel:
+        """The robot design model ``m`` walks: the study's, or a sample of it with perturbed
+        inertial data (``mass_error``, ``seed``)."""
+        if not m.mass_error:
+            return self.model
+        from bipedctl.model.mismatch import perturbed_robot
+
+        return build_model(perturbed_robot(self.model.spec, m.mass_error, np.random.default_rng(m.seed)))
 
     def fd_directions(self, m, rigid: PoincarePlant) -> np.ndarray | None:
         """The finite-difference axes of design model ``m`` (its ``fd_axes``): the section's
@@ -142,7 +152,7 @@ class Study:
 
         rigid.balanced_chart()  # fixes the balanced chart every model shares
         pools = self.model_strides(orbit)
-        plants = [rigid] + [MeasuredPlant(rigid, pool, step=m.fd_step, modes=m.modes,
+        plants = [rigid] + [MeasuredPlant(rigid, pool, step=m.fd_step, modes=m.modes, newton=m.newton,
                                           directions=self.fd_directions(m, rigid), secant=m.secant)
                             for m, pool in zip(self.spec.design_models, pools, strict=True)]
         return StackedPlant(plants, ["rigid", *(m.name for m in self.spec.design_models)]), pools

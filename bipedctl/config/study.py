@@ -95,6 +95,15 @@ class DesignModel(Strict):
     # correct the rigid sensitivities the measured map borrows by Broyden's update from the
     # models measured along the design (poincare/measured.py, MeasuredPlant._secant)
     secant: bool = False
+    # a sample robot instead of the nominal one: every link's mass and inertia scaled by
+    # U(1 ± mass_error) drawn from ``seed`` (as the robustness matrix's ±10% cells draw
+    # theirs), walked with the design's own law and orbit
+    mass_error: float = Field(0.0, ge=0, lt=1)
+    seed: int = Field(0, ge=0)
+    # chord-Newton iterations of the fixed-point search (poincare/measured.py): the chord
+    # converges linearly, and a cycle far from x* needs more than the default (a sample
+    # robot's, 1.55 away: residual 0.025 after 6, 1e-4 after 15)
+    newton: PositiveInt = 6
 
 
 class StudySpec(Strict):

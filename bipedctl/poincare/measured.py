@@ -239,7 +239,7 @@ def touchdown_mismatch(rigid: PoincarePlant, strides: Strides, xi: np.ndarray) -
 
 
 def cycle_shift(rigid: PoincarePlant, strides: Strides, xi: np.ndarray, fd_step: float = 1e-2,
-                directions: np.ndarray | None = None) -> dict:
+                directions: np.ndarray | None = None, newton: int = 6) -> dict:
     """How another contact model's cycle sits against the rigid orbit at ξ (balanced chart):
     the one-stride mismatch r_j from x*, the shift of the fixed point it predicts to first
     order, (I − A)⁻¹ r_j, and what the measured plant finds: the fixed point x*_j, its
@@ -253,7 +253,7 @@ def cycle_shift(rigid: PoincarePlant, strides: Strides, xi: np.ndarray, fd_step:
     if np.all(np.isfinite(r)) and spectral_radius(A) < 1:
         pred = np.linalg.solve(np.eye(len(A)) - A, r)
         out["predicted_shift"] = float(np.linalg.norm(pred))
-    mp = MeasuredPlant(rigid, strides, step=fd_step, modes=None, directions=directions)
+    mp = MeasuredPlant(rigid, strides, step=fd_step, modes=None, directions=directions, newton=newton)
     mp(xi)
     rep = mp.report(xi)
     out["measured"] = rep.__dict__

@@ -18,17 +18,19 @@ from bipedctl.model.robot import RobotModel
 _WORKER: dict = {}
 
 
-def _stride_function(model, orbit, layout, contact, xi):
-    """x ↦ next touchdown or None, for the contact spec's simulator at ξ (None: rigid)."""
+def _stride_function(model, orbit, layout, contact, law_model, xi):
+    """x ↦ next touchdown or None, for the contact spec's simulator at ξ (None: rigid), the
+    law built on ``law_model`` (None: ``model`` itself)."""
     if contact is None:
         from bipedctl.sim.rigid import RigidSimulator
 
         # compiled: a measured Jacobian is 35 strides at one ξ (3D), worth the 6 s build
-        return RigidSimulator(model, orbit, layout, np.asarray(xi, dtype=float), compile=True).next_touchdown
+        return RigidSimulator(model, orbit, layout, np.asarray(xi, dtype=float), compile=True,
+                              law_model=law_model).next_touchdown
     if isinstance(contact, MujocoContactSpec):
         from bipedctl.sim.mujoco_sim import Fell, MujocoSimulator, MujocoStrideMap
 
-        stride_map = MujocoStrideMap(MujocoSimulator(model, orbit, layout, xi, contact))
+        stride_map = MujocoStrideMap(MujocoSimulator(model, orbit, layout, xi, contact, law_model=law_model))
 
         def stride(x):
             try:
@@ -38,11 +40,12 @@ def _stride_function(model, orbit, layout, contact, xi):
         return stride
     from bipedctl.sim.compliant import CompliantSimulator
 
-    return CompliantSimulator(model, orbit, layout, np.asarray(xi, dtype=float), contact).next_touchdown
+    return CompliantSimulator(model, orbit, layout, np.asarray(xi, dtype=float), contact,
+                              law_model=law_model).next_touchdown
 
 
-def _init_worker(model, orbit, layout, contact) -> None:
-    _WORKER.update(args=(model, orbit, layout, contact), key=None, stride=None)
+def _init_worker(model, orbit, layout, contact, law_model) -> None:
+    _WORKER.update(args=(model, orbit, layout, contact, law_model), key=None, stride=None)
 
 
 def _worker_strides(args) -> list[np.ndarray | None]:
@@ -55,16 +58,19 @@ def _worker_strides(args) -> list[np.ndarray | None]:
 
 class ParallelStrides:
     """ξ, [x] ↦ [P_j(x) or None (fell)] of the MuJoCo, compliant or (``contact`` None)
-    rigid closed loop, by the type of ``contact``, over ``workers`` processes."""
+    rigid closed loop, by the type of ``contact``, over ``workers`` processes; ``law_model``
+    is the robot the law is built on where ``model`` is another (a perturbed sample robot)."""
 
     def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout,
-                 contact: MujocoContactSpec | ContactSpec | None, workers: int = 2) -> None:
+                 contact: MujocoContactSpec | ContactSpec | None, workers: int = 2,
+                 law_model: RobotModel | None = None) -> None:
         if isinstance(contact, MujocoContactSpec):
             from bipedctl.sim.mujoco_sim import import_mujoco
 
             import_mujoco()  # a clear message here rather than in a worker
         self.workers = workers
-        self.pool = ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(model, orbit, layout, contact))
+        self.pool = ProcessPoolExecutor(workers, initializer=_init_worker,
+                                        initargs=(model, orbit, layout, contact, law_model))
 
     def __call__(self, xi: np.ndarray, states: list[np.ndarray]) -> list[np.ndarray | None]:
         chunks = [states[k:: self.workers] for k in range(self.workers)]
