@@ -5,9 +5,14 @@
 # reduced steps, secant-corrected sensitivities). Of seeds 100-102 at the touchdown design
 # (`bipedctl analyze`, 15 chord-Newton iterations): 100 walks a cycle 1.55 from x* (balanced
 # chart) with ρ 1.81, 102 one 0.30 away with ρ 0.63, and 101 has no cycle the search reaches
-# (residual 1.0), so the design stacks 100 and 102.
-#   bipedctl design exp configs/studies/biped3d-touchdown-masses.yaml \
-#       --controller results/biped3d-touchdown-h2/controller.yaml --out results/biped3d-touchdown-masses
+# (residual 1.0), so the study stacks 100 and 102.
+# NOT A WORKING DESIGN: `design exp` on it stops at its first step: no fraction of it, at w
+# down to w/10⁴, lowered the stacked ρ 1.773 (sample 100's), and both sample models then
+# measured NaN at the start ξ, searched from the last trial's fixed points (22 min on 2 cores;
+# results/README.md). Kept for `bipedctl analyze`, which
+# reports where each sample robot's cycle sits and the ρ of its stride map there:
+#   bipedctl analyze configs/studies/biped3d-touchdown-masses.yaml \
+#       --controller results/biped3d-touchdown-h2/controller.yaml --out out/analyze-masses
 name: biped3d-touchdown-masses
 robot: ../robots/biped3d.yaml
 gait: ../gaits/biped3d-0.6.yaml
