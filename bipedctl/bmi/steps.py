@@ -241,9 +241,10 @@ class H2StepSolver:
     the Gramian's eigenvalues run from 1e4 to 1e-12 along a subspace that turns with ξ (12°
     to 50° between the shipped designs). P = LLᵀ then needs vanishing pivots at the optimum
     and Ipopt never converged (every 3D step at its cap, µ no bound: 31.6 against a true
-    H2² of 36.4). With ε = 1e-3 the first 3D step solves in 86 iterations to a step
-    objective 5e-4 above the reduced step's optimum (2.5928 against 2.5916), where ε = 1e-10
-    ended at 3000 iterations at 4.39. A second solve warm-started at ``refine_eps`` removes
+    H2² of 36.4). With ε = 1e-3 the first 3D step solves in 86–210 iterations to a step
+    objective 0.05–0.23% above the reduced step's optimum (2.5928 and 2.5976 on two
+    checkouts whose sensitivities differ by rounding, against 2.5916), where ε = 1e-10 ended
+    at 3000 iterations at 4.39. A second solve warm-started at ``refine_eps`` removes
     ε's bias where the Gramian is not singular (random families: 1e-3 → 1e-7 relative) and
     is kept only when it solves and lowers the true objective; a start where ε = 1e-3 does
     not solve is tried at 10ε before the slack form. µ, the objective and the
