@@ -412,17 +412,3 @@ def test_design_with_reduced_exp_steps_reaches_the_target():
         res = design_exp(p, np.zeros(78), w=5.0, max_iter=30, target_rho=0.65, solver=ReducedExpStep(w=5.0))
         assert res.ok and res.final.spectral_radius < 0.65, (seed, res.reason)
         assert all(r.solver_status.startswith("BFGS") for r in res.iterations)
-
-
-def test_an_h2_step_no_cholesky_form_solves_is_solved_on_its_reduced_form():
-    """With Ipopt capped at one iteration no Cholesky form solves: the step falls back to the
-    reduced form of the same step, solved, with the exact bound."""
-    from bipedctl.bmi.nonsmooth import ReducedH2Step
-    from bipedctl.bmi.steps import H2StepSolver
-
-    lin = MatrixPlant.random(8, 20, rho=0.8, seed=1)(np.zeros(20))
-    step = H2StepSolver(8, 20, lin.B.shape[1], lin.C.shape[0], w=0.1, max_iter=1).solve(lin)
-    assert step.solver_success and step.solver_status.endswith("(reduced form)"), step.solver_status
-    best = ReducedH2Step(w=0.1, max_rho=0.0).solve(lin)
-    assert step.objective == pytest.approx(best.objective, rel=1e-12)
-    assert step.mu == pytest.approx(h2_norm(lin.A_hat(step.dxi), lin.B_hat(step.dxi), lin.C) ** 2, rel=1e-9)

@@ -247,8 +247,7 @@ class H2StepSolver:
     at 3000 iterations at 4.39. A second solve warm-started at ``refine_eps`` removes
     ε's bias where the Gramian is not singular (random families: 1e-3 → 1e-7 relative) and
     is kept only when it solves and lowers the true objective; a start where ε = 1e-3 does
-    not solve is tried at 10ε, then in the slack form, then on the reduced form (P
-    eliminated, BFGS on Δξ), which solves the same step where no Cholesky form does. µ, the objective and the
+    not solve is tried at 10ε before the slack form. µ, the objective and the
     certificate P are then those of the Lyapunov solution at Â(Δξ*), B̂(Δξ*) itself: the
     bound is the true H2² of the step's model, whatever ε."""
 
@@ -321,24 +320,11 @@ class H2StepSolver:
             alt = self._attempt(slack, lin, dxi0, w, eps)
             if alt.rho_hat < 1 and (res.rho_hat >= 1 or alt.solver_success or alt.objective < res.objective):
                 res = alt
-        if not (res.solver_success and res.rho_hat < 1):
-            return dataclasses.replace(self._reduced(lin, dxi0, w, res), seconds=time.perf_counter() - t0)
-        if self.refine_eps is not None:
+        if self.refine_eps is not None and res.solver_success and res.rho_hat < 1:
             fine = self._attempt(False, lin, res.dxi, w, self.refine_eps)
             if fine.solver_success and fine.rho_hat < 1 and fine.objective < res.objective:
                 res = dataclasses.replace(fine, iterations=res.iterations + fine.iterations)
         return dataclasses.replace(res, seconds=time.perf_counter() - t0)
-
-    @staticmethod
-    def _reduced(lin: Linearization, dxi0: np.ndarray, w: float, res: StepResult) -> StepResult:
-        """The same step on its reduced form (P eliminated, BFGS on Δξ: bmi/nonsmooth.py), for
-        a start no Cholesky form solves; ``res`` where that does no better."""
-        from bipedctl.bmi.nonsmooth import ReducedH2Step
-
-        alt = ReducedH2Step(w=w, max_rho=0.0).solve(lin, dxi0, w)
-        alt = dataclasses.replace(alt, solver_status=alt.solver_status + " (reduced form)")
-        better = alt.rho_hat < 1 and (alt.solver_success or res.rho_hat >= 1 or alt.objective < res.objective)
-        return alt if better else res
 
     def _attempt(self, slack: bool, lin: Linearization, dxi0: np.ndarray, w: float,
                  eps: float | None = None) -> StepResult:
