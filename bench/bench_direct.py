@@ -103,6 +103,9 @@ def h2_runs(plant, xi_stable, scale=None, bmi_iter: int = 8, bfgs_iter: int = 30
         out[name] = {"h2": res.final.h2_norm, "reduction": 1 - res.final.h2_norm / h0,
                      "rho": res.final.spectral_radius, "seconds": round(time.perf_counter() - t0, 2),
                      "evaluations": len(c.trace)}
+        if name.startswith("bmi"):  # accepted steps, and those not solved (Ipopt's cap, or a gradient)
+            out[name] |= {"steps": len(res.iterations),
+                          "unsolved_steps": sum(not _solved(r.solver_status) for r in res.iterations)}
     return out
 
 
