@@ -247,19 +247,22 @@ class H2StepSolver:
     at 3000 iterations at 4.39. A second solve warm-started at ``refine_eps`` removes
     ε's bias where the Gramian is not singular (random families: 1e-3 → 1e-7 relative) and
     is kept only when it solves and lowers the true objective; a start where ε = 1e-3 does
-    not solve is tried at 10ε before the slack form. µ, the objective and the
+    not solve is tried at 10ε before the slack form. Where the start's Gramian is not
+    singular (eigenvalues above 1e-8 of the largest) the step starts at ``eps_floor`` = 1e-10
+    instead, and tries 1e-3 before the slack form. µ, the objective and the
     certificate P are then those of the Lyapunov solution at Â(Δξ*), B̂(Δξ*) itself: the
     bound is the true H2² of the step's model, whatever ε."""
 
     def __init__(self, n: int, p: int, nd: int, nc: int, *, w: float = 0.1,
-                 eps: float = 1e-3, refine_eps: float | None = 1e-6, max_iter: int = 300,
-                 refine_iter: int = 100) -> None:
+                 eps: float = 1e-3, eps_floor: float = 1e-10, singular: float = 1e-8,
+                 refine_eps: float | None = 1e-6, max_iter: int = 300, refine_iter: int = 100) -> None:
         self.n, self.p, self.nd, self.nc, self.w, self.eps = n, p, nd, nc, w, eps
+        self.eps_floor, self.singular = eps_floor, singular
         self.refine_eps, self.refine_iter = refine_eps, refine_iter
         self.max_iter = max_iter
         self._m = n * (n + 1) // 2
         self._forms: dict[tuple[bool, float], _H2Form] = {}
-        self._form(slack=False)
+        self._form(slack=False, eps=eps_floor)
 
     def _form(self, slack: bool, eps: float | None = None) -> _H2Form:
         eps = self.eps if eps is None else eps
@@ -312,19 +315,29 @@ class H2StepSolver:
         if spectral_radius(lin.A_hat(dxi0)) >= 1:
             raise ValueError("the H2 step starts from an exponentially stable design (ρ(A) < 1)")
         t0 = time.perf_counter()
-        res = self._attempt(False, lin, dxi0, w)
-        # where it does not solve: the equality form regularized ten times more, then the slack form
-        for slack, eps in ((False, 10 * self.eps), (True, None)):
+        # ε only where the start's Gramian is numerically singular; where it is not, ε = 1e-3
+        # slowed the random n = 17 steps down (one solved at ε ≈ 0 in 245 iterations, not at 1e-3)
+        first = self.eps if self._singular_gramian(lin, dxi0) else self.eps_floor
+        res = self._attempt(False, lin, dxi0, w, first)
+        # where it does not solve: the equality form regularized more, then the slack form
+        for slack, eps in ((False, 10 * first if first == self.eps else self.eps), (True, first)):
             if res.solver_success and res.rho_hat < 1:
                 break
             alt = self._attempt(slack, lin, dxi0, w, eps)
             if alt.rho_hat < 1 and (res.rho_hat >= 1 or alt.solver_success or alt.objective < res.objective):
                 res = alt
-        if self.refine_eps is not None and res.solver_success and res.rho_hat < 1:
+        if first == self.eps and self.refine_eps is not None and res.solver_success and res.rho_hat < 1:
             fine = self._attempt(False, lin, res.dxi, w, self.refine_eps)
             if fine.solver_success and fine.rho_hat < 1 and fine.objective < res.objective:
                 res = dataclasses.replace(fine, iterations=res.iterations + fine.iterations)
         return dataclasses.replace(res, seconds=time.perf_counter() - t0)
+
+    def _singular_gramian(self, lin: Linearization, dxi0: np.ndarray) -> bool:
+        """Whether the start's Gramian P = ÂPÂᵀ + B̂B̂ᵀ is numerically singular (its eigenvalues
+        below ``singular`` of the largest: 3D default 1e-16, the random families 1e-2–1e-4)."""
+        A0, B0 = lin.A_hat(dxi0), lin.B_hat(dxi0)
+        ev = np.linalg.eigvalsh(solve_discrete_lyapunov(A0, B0 @ B0.T))
+        return bool(ev[0] < self.singular * ev[-1])
 
     def _attempt(self, slack: bool, lin: Linearization, dxi0: np.ndarray, w: float,
                  eps: float | None = None) -> StepResult:
