@@ -112,8 +112,7 @@ def test_h2_step_on_the_3d_plant_solves_with_an_exact_bound(setup):
     its Gramian is numerically singular (A has three zero singular values), which left every
     step at Ipopt's cap with ε ≈ 0. With the regularized equality form it solves to Ipopt's
     tolerance, µ is the Lyapunov H2² of the step's model, and the step is the reduced step's
-    optimum to 1% (2.5928 and 2.5976 on two checkouts, whose sensitivities differ by rounding,
-    against 2.5916; ε ≈ 0 ended at 4.39 after 3000 iterations)."""
+    optimum to 1e-3 (2.5919 against 2.5916; ε ≈ 0 ended at 4.39 after 3000 iterations)."""
     from scipy.linalg import solve_discrete_lyapunov
 
     from bipedctl.bmi import H2StepSolver, h2_norm
@@ -123,8 +122,9 @@ def test_h2_step_on_the_3d_plant_solves_with_an_exact_bound(setup):
     start = Path(__file__).resolve().parents[1] / "results" / "biped3d-exp" / "controller.yaml"
     if not start.is_file():
         pytest.skip("the shipped exp design is not in this checkout")
-    st, _, plant = setup
+    _, orbit, _ = setup
     st = Study.open(STUDY, start)
+    plant = PoincarePlant(st.model, orbit, st.layout)  # its balanced chart fixed at the start, as in `design h2`
     lin = _scaled(plant(st.layout.xi0), st.layout.parameter_scale[plant.free])
     assert np.linalg.svd(lin.A, compute_uv=False)[-3:].max() < 1e-12 * np.linalg.norm(lin.A, 2)
     step = H2StepSolver(lin.n, lin.p, lin.B.shape[1], lin.C.shape[0], w=0.1).solve(lin)
@@ -133,5 +133,5 @@ def test_h2_step_on_the_3d_plant_solves_with_an_exact_bound(setup):
     assert step.mu == pytest.approx(h2_norm(A, B, lin.C) ** 2, rel=1e-9)
     np.testing.assert_allclose(step.W, solve_discrete_lyapunov(A, B @ B.T), rtol=1e-9, atol=1e-9)
     best = ReducedH2Step(w=0.1).solve(lin)
-    assert best.objective <= step.objective <= best.objective * (1 + 1e-2)
+    assert best.objective <= step.objective <= best.objective * (1 + 1e-3)
     assert step.objective < 0.5 * 0.1 * h2_norm(lin.A, lin.B, lin.C) ** 2

@@ -203,6 +203,10 @@ class ExpStepSolver:
             rho_hat=rho, objective=-w * (1 - rho**2) + float(dxi @ dxi))
 
 
+def _solved(step: StepResult) -> bool:
+    return step.solver_success and step.rho_hat < 1
+
+
 def _stack_F(dA: np.ndarray) -> np.ndarray:
     """vec of the (n², p) matrix whose column k is vec(∂A/∂ξ_k), column-major."""
     return np.stack([d.ravel(order="F") for d in dA], axis=1).ravel(order="F")
@@ -235,26 +239,25 @@ class H2StepSolver:
     it recovers the starts where the equality form stalls). Each NLP is built once, the
     slack form only when first needed.
 
-    Why ε is 1e-3 (in the step's units, where the start's H2² is 1) and not ~0: the
-    controllability Gramian of a stride map is singular. On the 3D default study A has
-    three zero singular values (the impact map), (A, B) reaches 14 of the 17 directions, and
-    the Gramian's eigenvalues run from 1e4 to 1e-12 along a subspace that turns with ξ (12°
-    to 50° between the shipped designs). P = LLᵀ then needs vanishing pivots at the optimum
-    and Ipopt never converged (every 3D step at its cap, µ no bound: 31.6 against a true
-    H2² of 36.4). With ε = 1e-3 the first 3D step solves in 86–210 iterations to a step
-    objective 0.05–0.23% above the reduced step's optimum (2.5928 and 2.5976 on two
-    checkouts whose sensitivities differ by rounding, against 2.5916), where ε = 1e-10 ended
-    at 3000 iterations at 4.39. A second solve warm-started at ``refine_eps`` removes
-    ε's bias where the Gramian is not singular (random families: 1e-3 → 1e-7 relative) and
-    is kept only when it solves and lowers the true objective; a start where ε = 1e-3 does
-    not solve is tried at 10ε before the slack form. Where the start's Gramian is not
-    singular (eigenvalues above 1e-8 of the largest) the step starts at ``eps_floor`` = 1e-10
-    instead, and tries 1e-3 before the slack form. µ, the objective and the
-    certificate P are then those of the Lyapunov solution at Â(Δξ*), B̂(Δξ*) itself: the
-    bound is the true H2² of the step's model, whatever ε."""
+    Why ε, and a continuation on it: the controllability Gramian of a stride map can be
+    singular. On the 3D default study A has three zero singular values (the impacts), (A, B)
+    reaches 14 of the 17 directions, and the Gramian's eigenvalues run from 1e4 to 1e-12 along
+    a subspace that turns with ξ (12° to 50° between the shipped designs). P = LLᵀ then needs
+    vanishing pivots at the optimum, and at ε = 1e-10 (in the step's units, where the start's
+    H2² is 1) Ipopt never converged: every 3D step ended at its cap, and µ bounded nothing
+    (31.6 against a true H2² of 36.4; 4.39 for the true step objective after 3000
+    iterations). Where the start's Gramian is numerically singular (eigenvalues below
+    ``singular`` of the largest) the step is solved at ε = 1e-2 (the first 3D step: 55
+    iterations, and on 5 of 5 rounding perturbations of its data, where ε = 1e-3 failed on
+    1 of 5), then warm-started at ε/√10, ε/10, … down to ``refine_eps``, each solve kept
+    while it solves and lowers the true objective (2.6094 → 2.5930 → 2.5919 in 17 + 11
+    iterations, the reduced step's optimum being 2.5916). Elsewhere the step starts at
+    ``eps_floor``, and a start no form solves falls back on ε, then the slack form.
+    µ, the objective and the certificate P are those of the Lyapunov solution at Â(Δξ*),
+    B̂(Δξ*) itself: the bound is the true H2² of the step's model, whatever ε."""
 
     def __init__(self, n: int, p: int, nd: int, nc: int, *, w: float = 0.1,
-                 eps: float = 1e-3, eps_floor: float = 1e-10, singular: float = 1e-8,
+                 eps: float = 1e-2, eps_floor: float = 1e-10, singular: float = 1e-8,
                  refine_eps: float | None = 1e-6, max_iter: int = 300, refine_iter: int = 100) -> None:
         self.n, self.p, self.nd, self.nc, self.w, self.eps = n, p, nd, nc, w, eps
         self.eps_floor, self.singular = eps_floor, singular
@@ -269,7 +272,7 @@ class H2StepSolver:
         if (slack, eps) in self._forms:
             return self._forms[slack, eps]
         n, p, nd, nc, m = self.n, self.p, self.nd, self.nc, self._m
-        max_iter = self.refine_iter if eps == self.refine_eps else self.max_iter
+        max_iter = self.max_iter if eps in (self.eps, self.eps_floor) else self.refine_iter
         dxi, lL, lR = cs.SX.sym("dxi", p), cs.SX.sym("lL", m), cs.SX.sym("lR", m if slack else 0)
         vecA, dA = cs.SX.sym("vecA", n * n), cs.SX.sym("dA", n * n, p)
         vecB, dB = cs.SX.sym("vecB", n * nd), cs.SX.sym("dB", n * nd, p)
@@ -315,21 +318,30 @@ class H2StepSolver:
         if spectral_radius(lin.A_hat(dxi0)) >= 1:
             raise ValueError("the H2 step starts from an exponentially stable design (ρ(A) < 1)")
         t0 = time.perf_counter()
-        # ε only where the start's Gramian is numerically singular; where it is not, ε = 1e-3
-        # slowed the random n = 17 steps down (one solved at ε ≈ 0 in 245 iterations, not at 1e-3)
-        first = self.eps if self._singular_gramian(lin, dxi0) else self.eps_floor
-        res = self._attempt(False, lin, dxi0, w, first)
-        # where it does not solve: the equality form regularized more, then the slack form
-        for slack, eps in ((False, 10 * first if first == self.eps else self.eps), (True, first)):
-            if res.solver_success and res.rho_hat < 1:
+        # ε only where the start's Gramian is numerically singular; where it is not, ε = 1e-2
+        # first slowed the random n = 17 steps down (one solved at ε ≈ 0 in 245 iterations)
+        singular = self._singular_gramian(lin, dxi0)
+        first = self.eps if singular else self.eps_floor
+        res, used = self._attempt(False, lin, dxi0, w, first), first
+        # where it does not solve: the regularized equality form, then the slack form
+        for slack, eps in ((False, self.eps), (True, first)):
+            if _solved(res):
                 break
+            if eps == used and not slack:
+                continue
             alt = self._attempt(slack, lin, dxi0, w, eps)
             if alt.rho_hat < 1 and (res.rho_hat >= 1 or alt.solver_success or alt.objective < res.objective):
-                res = alt
-        if first == self.eps and self.refine_eps is not None and res.solver_success and res.rho_hat < 1:
-            fine = self._attempt(False, lin, res.dxi, w, self.refine_eps)
-            if fine.solver_success and fine.rho_hat < 1 and fine.objective < res.objective:
-                res = dataclasses.replace(fine, iterations=res.iterations + fine.iterations)
+                res, used = alt, eps
+        # continuation: ε lowered by √10 per warm-started solve, each kept while it solves and
+        # lowers the true objective (3D: 2.6094 at 1e-2 → 2.5919 at 1e-3 in 17 + 11 iterations)
+        eps, total = used / np.sqrt(10), res.iterations
+        while _solved(res) and self.refine_eps is not None and eps >= self.refine_eps * (1 - 1e-9):
+            fine = self._attempt(False, lin, res.dxi, w, eps)
+            total += fine.iterations
+            if not (_solved(fine) and fine.objective < res.objective):
+                break
+            res, eps = fine, eps / np.sqrt(10)
+        res = dataclasses.replace(res, iterations=total)
         return dataclasses.replace(res, seconds=time.perf_counter() - t0)
 
     def _singular_gramian(self, lin: Linearization, dxi0: np.ndarray) -> bool:
