@@ -320,16 +320,20 @@ class H2StepSolver:
         t0 = time.perf_counter()
         # ε only where the start's Gramian is numerically singular; where it is not, ε = 1e-2
         # first slowed the random n = 17 steps down (one solved at ε ≈ 0 in 245 iterations)
-        singular = self._singular_gramian(lin, dxi0)
-        first = self.eps if singular else self.eps_floor
-        res, used = self._attempt(False, lin, dxi0, w, first), first
+        A0, B0 = lin.A_hat(dxi0), lin.B_hat(dxi0)
+        gramian = solve_discrete_lyapunov(A0, B0 @ B0.T)  # the start's, shared by its cold attempts
+        ev = np.linalg.eigvalsh(gramian)
+        # numerically singular: eigenvalues below ``singular`` of the largest (3D default 1e-16,
+        # the random families 1e-2–1e-4)
+        first = self.eps if ev[0] < self.singular * ev[-1] else self.eps_floor
+        res, used = self._attempt(False, lin, dxi0, w, first, gramian), first
         # where it does not solve: the regularized equality form, then the slack form
         for slack, eps in ((False, self.eps), (True, first)):
             if _solved(res):
                 break
             if eps == used and not slack:
                 continue
-            alt = self._attempt(slack, lin, dxi0, w, eps)
+            alt = self._attempt(slack, lin, dxi0, w, eps, gramian)
             if alt.rho_hat < 1 and (res.rho_hat >= 1 or alt.solver_success or alt.objective < res.objective):
                 res, used = alt, eps
         # continuation: ε lowered by √10 per warm-started solve, each kept while it solves and
@@ -344,22 +348,17 @@ class H2StepSolver:
         res = dataclasses.replace(res, iterations=total)
         return dataclasses.replace(res, seconds=time.perf_counter() - t0)
 
-    def _singular_gramian(self, lin: Linearization, dxi0: np.ndarray) -> bool:
-        """Whether the start's Gramian P = ÂPÂᵀ + B̂B̂ᵀ is numerically singular (its eigenvalues
-        below ``singular`` of the largest: 3D default 1e-16, the random families 1e-2–1e-4)."""
-        A0, B0 = lin.A_hat(dxi0), lin.B_hat(dxi0)
-        ev = np.linalg.eigvalsh(solve_discrete_lyapunov(A0, B0 @ B0.T))
-        return bool(ev[0] < self.singular * ev[-1])
-
     def _attempt(self, slack: bool, lin: Linearization, dxi0: np.ndarray, w: float,
-                 eps: float | None = None) -> StepResult:
+                 eps: float | None = None, gramian: np.ndarray | None = None) -> StepResult:
+        """One solve from Δξ⁰ (``gramian``: the start's P = ÂPÂᵀ + B̂B̂ᵀ, if already solved)."""
         form = self._form(slack, eps)
         eps = self.eps if eps is None else eps
         solver, lbx = form.solver, form.lbx
         n, p = self.n, self.p
         A0, B0 = lin.A_hat(dxi0), lin.B_hat(dxi0)
         # scale: with B/σ, σ² = the H2² of the start, P and µ are O(1) (µ = σ² µ̃, w̃ = w σ²)
-        sigma = np.sqrt(max(np.trace(lin.C @ solve_discrete_lyapunov(A0, B0 @ B0.T) @ lin.C.T), 1e-300))
+        gramian = solve_discrete_lyapunov(A0, B0 @ B0.T) if gramian is None else gramian
+        sigma = np.sqrt(max(np.trace(lin.C @ gramian @ lin.C.T), 1e-300))
         B0s = B0 / sigma
         q = max(1e-6, 1e-6 * np.trace(B0s @ B0s.T) / n) if slack else 0.0
         P0 = solve_discrete_lyapunov(A0, B0s @ B0s.T + (q + eps) * np.eye(n))
