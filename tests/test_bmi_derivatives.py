@@ -47,10 +47,11 @@ def test_exp_step_derivatives_match_ad(seed):
 
 @pytest.mark.parametrize("slack", [False, True])
 def test_h2_step_derivatives_match_ad(slack):
+    """ε is the NLP's last parameter (0.02 here): g's εI must come from it."""
     n, p, nd, nc = 4, 3, 2, 2
     h2 = H2StepSolver(n, p, nd, nc, w=0.3)
     solver, _, deriv, callbacks = h2._form(slack)
     lin = MatrixPlant.random(n, p, rho=0.8, nd=nd, nc=nc, seed=3)(np.zeros(p))
     pv = np.concatenate([lin.A.ravel(order="F"), _stack_F(lin.dA), lin.B.ravel(order="F"),
-                         _stack_F(lin.dB), lin.C.ravel(order="F"), [0.3]])
+                         _stack_F(lin.dB), lin.C.ravel(order="F"), [0.3, 0.02]])
     _check(solver, deriv, callbacks, pv, 7)

@@ -79,6 +79,7 @@ class StepData:
     dB: np.ndarray | None  # (p, n, nd)
     S_f: np.ndarray  # the objective's P-P weight: f ∋ <S_f, P Pᵀ>
     f_dxi: float  # the objective's Δξ-Δξ Hessian is f_dxi·I
+    eps: float | None = None  # the constraints' εI when it is an NLP parameter (else the solver's)
 
 
 Parser = Callable[[np.ndarray], StepData]
@@ -124,7 +125,8 @@ class LyapunovDerivatives:
         """g(x) and the dense ∂g/∂x."""
         lay, I, J = self.lay, self.I, self.J
         d, dxi, P, R, c, A_hat, B_hat, W = self._unpack(x, params)
-        lyap = c * W - A_hat @ W @ A_hat.T - self.eps * np.eye(lay.n) - R @ R.T
+        eps = self.eps if d.eps is None else d.eps
+        lyap = c * W - A_hat @ W @ A_hat.T - eps * np.eye(lay.n) - R @ R.T
         if B_hat is not None:
             lyap -= B_hat @ B_hat.T
         g = [lyap[I, J]]

@@ -236,8 +236,19 @@ class H2StepSolver:
     Two forms of the Lyapunov inequality: the equality P = ÂPÂᵀ + B̂B̂ᵀ + εI (tight at the
     optimum; fast and accurate) first, and, when Ipopt does not solve that one to a stable
     Â, the slack form P − ÂPÂᵀ − B̂B̂ᵀ − εI = RRᵀ (slower, degenerate at the optimum, but
-    it recovers the starts where the equality form stalls). Each NLP is built once, the
-    slack form only when first needed.
+    it recovers the starts where the equality form stalls). Each NLP is built once, ε one of
+    its parameters, the slack form only when first needed.
+
+    The equality form is solved without bounds first ("free"), then with diag(L) ≥ 0. The
+    bounds are not needed: P = LLᵀ whatever the signs of diag(L), and the equality with ε > 0
+    has a solution P ≻ 0 only where Â is Schur stable, so it keeps the step stable itself.
+    They only choose among 2ⁿ equal factors, and their barrier, where pivots of P vanish (a
+    singular Gramian), is what Ipopt spent its iterations on: the first 3D step took 182
+    iterations with them and 51 without, to a lower objective (2.59157 against 2.59192),
+    and the default 3D H2 design went from 47 s to 16 s. Neither form solves every start
+    (on four 3D starts at four w each, the free form failed 2 of 16 and the bounded 5 of 16,
+    never both on one), hence the cascade; the free form's cap ``free_iter`` keeps its
+    failures cheap (its solves took 6–122 iterations).
 
     Why ε, and a continuation on it: the controllability Gramian of a stride map can be
     singular. On the 3D default study A has three zero singular values (the impacts), (A, B)
@@ -258,25 +269,29 @@ class H2StepSolver:
 
     def __init__(self, n: int, p: int, nd: int, nc: int, *, w: float = 0.1,
                  eps: float = 1e-2, eps_floor: float = 1e-10, singular: float = 1e-8,
-                 refine_eps: float | None = 1e-6, max_iter: int = 300, refine_iter: int = 100) -> None:
+                 refine_eps: float | None = 1e-6, max_iter: int = 300, free_iter: int = 120,
+                 refine_iter: int = 100) -> None:
         self.n, self.p, self.nd, self.nc, self.w, self.eps = n, p, nd, nc, w, eps
         self.eps_floor, self.singular = eps_floor, singular
         self.refine_eps, self.refine_iter = refine_eps, refine_iter
-        self.max_iter = max_iter
+        self.max_iter, self.free_iter = max_iter, free_iter
         self._m = n * (n + 1) // 2
-        self._forms: dict[tuple[bool, float], _H2Form] = {}
-        self._form(slack=False, eps=eps_floor)
+        self._nlps: dict[bool, tuple[dict, LyapunovDerivatives, dict]] = {}
+        self._forms: dict[tuple[bool, int], _H2Form] = {}
+        self._form(slack=False, max_iter=free_iter)
 
-    def _form(self, slack: bool, eps: float | None = None) -> _H2Form:
-        eps = self.eps if eps is None else eps
-        if (slack, eps) in self._forms:
-            return self._forms[slack, eps]
+    def _nlp(self, slack: bool) -> tuple[dict, LyapunovDerivatives, dict]:
+        """The NLP of one form, ε and 1/(wσ²) its last two parameters, and its derivatives."""
+        if slack in self._nlps:
+            return self._nlps[slack]
         n, p, nd, nc, m = self.n, self.p, self.nd, self.nc, self._m
-        max_iter = self.max_iter if eps in (self.eps, self.eps_floor) else self.refine_iter
         dxi, lL, lR = cs.SX.sym("dxi", p), cs.SX.sym("lL", m), cs.SX.sym("lR", m if slack else 0)
         vecA, dA = cs.SX.sym("vecA", n * n), cs.SX.sym("dA", n * n, p)
         vecB, dB = cs.SX.sym("vecB", n * nd), cs.SX.sym("dB", n * nd, p)
         Cm = cs.SX.sym("C", nc, n)
+        # the parameter winv is 1/(w·σ²): the problem is solved with B/σ so that µ starts
+        # near 1, and divided by w·σ² for the reason given in ExpStepSolver
+        winv, eps = cs.SX.sym("winv"), cs.SX.sym("eps")
         A_hat = cs.reshape(vecA + dA @ dxi, n, n)
         B_hat = cs.reshape(vecB + dB @ dxi, n, nd)
         L = _lower(lL, n)
@@ -286,30 +301,36 @@ class H2StepSolver:
             R = _lower(lR, n)
             lyap = lyap - R @ R.T
         mu = cs.trace(Cm @ P @ Cm.T)
-        x = cs.vertcat(dxi, lL, lR)
-        # the parameter is 1/(w·σ²): the problem is solved with B/σ so that µ starts near 1,
-        # and divided by w·σ² for the reason given in ExpStepSolver
-        winv = cs.SX.sym("winv")
-        nlp = {"x": x, "p": cs.vertcat(vecA, cs.vec(dA), vecB, cs.vec(dB), cs.vec(Cm), winv),
+        nlp = {"x": cs.vertcat(dxi, lL, lR), "p": cs.vertcat(vecA, cs.vec(dA), vecB, cs.vec(dB), cs.vec(Cm), winv, eps),
                "f": mu + winv * cs.dot(dxi, dxi), "g": _lower_entries(lyap, n)}
-        deriv = LyapunovDerivatives(Layout(n, p, False, False, slack, 0.0), self._parse, eps)
-        callbacks = nlp_derivatives(nlp, deriv)
+        deriv = LyapunovDerivatives(Layout(n, p, False, False, slack, 0.0), self._parse, 0.0)
+        self._nlps[slack] = (nlp, deriv, nlp_derivatives(nlp, deriv))
+        return self._nlps[slack]
+
+    def _form(self, slack: bool, max_iter: int | None = None) -> _H2Form:
+        """The solver of one form with Ipopt's iteration cap ``max_iter`` (default: the cold
+        solves'); its ``lbx`` are the bounds diag(L) ≥ 0 (and diag(R) ≥ 0)."""
+        max_iter = self.max_iter if max_iter is None else max_iter
+        if (slack, max_iter) in self._forms:
+            return self._forms[slack, max_iter]
+        n, p, m = self.n, self.p, self._m
+        nlp, deriv, callbacks = self._nlp(slack)
         solver = cs.nlpsol(f"h2_step_{'slack' if slack else 'eq'}", "ipopt", nlp,
                            {**_IPOPT, "ipopt.max_iter": max_iter, **callbacks})
-        lbx = -np.inf * np.ones(x.shape[0])
+        lbx = -np.inf * np.ones(nlp["x"].shape[0])
         for k in _diag_positions(n):
             lbx[p + k] = 0.0
             if slack:
                 lbx[p + m + k] = 0.0
-        self._forms[slack, eps] = _H2Form(solver, lbx, deriv, callbacks)
-        return self._forms[slack, eps]
+        self._forms[slack, max_iter] = _H2Form(solver, lbx, deriv, callbacks)
+        return self._forms[slack, max_iter]
 
     def _parse(self, params: np.ndarray) -> StepData:
         n, p, nd, nc = self.n, self.p, self.nd, self.nc
         A, dA = _unstack(params, n, n, p)
         B, dB = _unstack(params, n, nd, p, n * n * (p + 1))
-        C = params[-1 - nc * n:-1].reshape(n, nc).T
-        return StepData(A, dA, B, dB, C.T @ C, 2.0 * params[-1])
+        C = params[-2 - nc * n:-2].reshape(n, nc).T
+        return StepData(A, dA, B, dB, C.T @ C, 2.0 * params[-2], float(params[-1]))
 
     def solve(self, lin: Linearization, dxi0: np.ndarray | None = None, w: float | None = None) -> StepResult:
         """The step at ``lin`` with weight ``w`` (default: the solver's own)."""
@@ -326,21 +347,24 @@ class H2StepSolver:
         # numerically singular: eigenvalues below ``singular`` of the largest (3D default 1e-16,
         # the random families 1e-2–1e-4)
         first = self.eps if ev[0] < self.singular * ev[-1] else self.eps_floor
-        res, used = self._attempt(False, lin, dxi0, w, first, gramian), first
-        # where it does not solve: the regularized equality form, then the slack form
-        for slack, eps in ((False, self.eps), (True, first)):
+        # the equality form without bounds, then with them, at ε; where neither solves, the
+        # same at the regularized ε, then the slack form
+        tries = [(kind, first) for kind in ("free", "bounded")]
+        if first != self.eps:
+            tries += [(kind, self.eps) for kind in ("free", "bounded")]
+        res, used = None, first
+        for kind, eps in tries + [("slack", first)]:
+            alt = self._attempt(kind, lin, dxi0, w, eps, gramian)
+            if res is None or (alt.rho_hat < 1 and (res.rho_hat >= 1 or alt.solver_success
+                                                    or alt.objective < res.objective)):
+                res, used = alt, eps
             if _solved(res):
                 break
-            if eps == used and not slack:
-                continue
-            alt = self._attempt(slack, lin, dxi0, w, eps, gramian)
-            if alt.rho_hat < 1 and (res.rho_hat >= 1 or alt.solver_success or alt.objective < res.objective):
-                res, used = alt, eps
         # continuation: ε lowered by √10 per warm-started solve, each kept while it solves and
         # lowers the true objective (3D: 2.6094 at 1e-2 → 2.5919 at 1e-3 in 17 + 11 iterations)
         eps, total = used / np.sqrt(10), res.iterations
         while _solved(res) and self.refine_eps is not None and eps >= self.refine_eps * (1 - 1e-9):
-            fine = self._attempt(False, lin, res.dxi, w, eps)
+            fine = self._attempt("free", lin, res.dxi, w, eps, max_iter=self.refine_iter)
             total += fine.iterations
             if not (_solved(fine) and fine.objective < res.objective):
                 break
@@ -348,12 +372,17 @@ class H2StepSolver:
         res = dataclasses.replace(res, iterations=total)
         return dataclasses.replace(res, seconds=time.perf_counter() - t0)
 
-    def _attempt(self, slack: bool, lin: Linearization, dxi0: np.ndarray, w: float,
-                 eps: float | None = None, gramian: np.ndarray | None = None) -> StepResult:
-        """One solve from Δξ⁰ (``gramian``: the start's P = ÂPÂᵀ + B̂B̂ᵀ, if already solved)."""
-        form = self._form(slack, eps)
-        eps = self.eps if eps is None else eps
-        solver, lbx = form.solver, form.lbx
+    def _attempt(self, kind: str, lin: Linearization, dxi0: np.ndarray, w: float, eps: float,
+                 gramian: np.ndarray | None = None, max_iter: int | None = None) -> StepResult:
+        """One solve from Δξ⁰ of the equality form without bounds (``kind`` "free"), with them
+        ("bounded") or of the slack form ("slack"); ``gramian``: the start's P = ÂPÂᵀ + B̂B̂ᵀ,
+        if already solved."""
+        slack = kind == "slack"
+        if max_iter is None and kind == "free":
+            max_iter = self.free_iter
+        form = self._form(slack, max_iter)
+        solver = form.solver
+        lbx = -np.inf * np.ones_like(form.lbx) if kind == "free" else form.lbx
         n, p = self.n, self.p
         A0, B0 = lin.A_hat(dxi0), lin.B_hat(dxi0)
         # scale: with B/σ, σ² = the H2² of the start, P and µ are O(1) (µ = σ² µ̃, w̃ = w σ²)
@@ -365,7 +394,7 @@ class H2StepSolver:
         x0 = [dxi0, _lower_vec(_chol(P0))] + ([_lower_vec(np.sqrt(q) * np.eye(n))] if slack else [])
         params = np.concatenate([lin.A.ravel(order="F"), _stack_F(lin.dA),
                                  lin.B.ravel(order="F") / sigma, _stack_F(lin.dB) / sigma,
-                                 lin.C.ravel(order="F"), [1 / (w * sigma**2)]])
+                                 lin.C.ravel(order="F"), [1 / (w * sigma**2), eps]])
         sol = solver(x0=np.concatenate(x0), p=params, lbx=lbx, lbg=0, ubg=0)
         stats = solver.stats()
         dxi = np.array(sol["x"]).ravel()[:p]
