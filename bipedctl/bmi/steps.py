@@ -315,8 +315,10 @@ class H2StepSolver:
             return self._forms[slack, max_iter]
         n, p, m = self.n, self.p, self._m
         nlp, deriv, callbacks = self._nlp(slack)
+        # the free form's iterates can overflow on a start it does not solve (Ipopt then stops
+        # and the cascade goes on): no CasADi warning for those evaluations
         solver = cs.nlpsol(f"h2_step_{'slack' if slack else 'eq'}", "ipopt", nlp,
-                           {**_IPOPT, "ipopt.max_iter": max_iter, **callbacks})
+                           {**_IPOPT, "ipopt.max_iter": max_iter, "show_eval_warnings": False, **callbacks})
         lbx = -np.inf * np.ones(nlp["x"].shape[0])
         for k in _diag_positions(n):
             lbx[p + k] = 0.0
@@ -348,17 +350,24 @@ class H2StepSolver:
         # the random families 1e-2–1e-4)
         first = self.eps if ev[0] < self.singular * ev[-1] else self.eps_floor
         # the equality form without bounds, then with them, at ε; where neither solves, the
-        # same at the regularized ε, then the slack form
+        # same at the regularized ε, then the slack form. A solve counts only if it improves on
+        # Δξ = Δξ⁰: Ipopt also converges to KKT points above the start (a random n = 17 step:
+        # "solved" at 1221 from a start at 1265, where the unsolved free form was at 26)
+        start = w * float(np.trace(lin.C @ gramian @ lin.C.T)) + float(dxi0 @ dxi0)
+
+        def good(r: StepResult) -> bool:
+            return _solved(r) and r.objective < start
+
         tries = [(kind, first) for kind in ("free", "bounded")]
         if first != self.eps:
             tries += [(kind, self.eps) for kind in ("free", "bounded")]
         res, used = None, first
         for kind, eps in tries + [("slack", first)]:
             alt = self._attempt(kind, lin, dxi0, w, eps, gramian)
-            if res is None or (alt.rho_hat < 1 and (res.rho_hat >= 1 or alt.solver_success
-                                                    or alt.objective < res.objective)):
+            if res is None or (alt.rho_hat < 1 and (res.rho_hat >= 1 or good(alt) > good(res) or (
+                    good(alt) == good(res) and alt.objective < res.objective))):
                 res, used = alt, eps
-            if _solved(res):
+            if good(res):
                 break
         # continuation: ε lowered by √10 per warm-started solve, each kept while it solves and
         # lowers the true objective (3D: 2.6094 at 1e-2 → 2.5919 at 1e-3 in 17 + 11 iterations)
