@@ -176,7 +176,9 @@ def test_cycle_shift_predicts_where_the_compliant_cycle_sits(study, orbit, plana
     from bipedctl.poincare.measured import cycle_shift
     from bipedctl.sim.compliant import CompliantStrides
 
-    pool = CompliantStrides(study.model, orbit, study.layout, ContactSpec())
+    # the early switch (at 20% of the weight, the default before session 25) keeps the cycle
+    # near x*, where the first-order prediction holds (at 0.5: 0.207 predicted, 0.136 measured)
+    pool = CompliantStrides(study.model, orbit, study.layout, ContactSpec(switch_force=0.2))
     planar_plant.balanced_chart()
     c = cycle_shift(planar_plant, pool, robust_design.xi)
     meas = c["measured"]

@@ -6,6 +6,15 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, model_validator
 
+# The stance switch of the soft-contact simulators: the law changes stance when the new foot
+# carries this fraction of the body weight. The designs' rigid model resets when the swing
+# foot touches and gives the new stance foot the whole load at once; on soft ground the load
+# passes over in a double support of tens of ms, and each stance law (its contact guard too)
+# assumes its own foot is the support. At 0.2 the law switched while the old foot still
+# carried 80%: the touchdown design fell in 8 of 10 MuJoCo 20 ms walks (6 of 10 at 0.5) and
+# in 3 of 3 compliant µ 1.0 walks (0 of 3 at 0.5); see results/README.md, session 25.
+SWITCH_LOAD = 0.5
+
 
 class ContactSpec(BaseModel):
     """Per foot point, with penetration δ = max(0, −p_z):
@@ -27,7 +36,9 @@ class ContactSpec(BaseModel):
     sigma0: PositiveFloat | None = None  # bristle stiffness per unit normal force [1/m]: 1000
     sigma1: float | None = Field(None, ge=0)  # bristle damping [s/m]: 20 (ζ ≈ 1 at σ0 = 1000)
     sigma2: float | None = Field(None, ge=0)  # viscous friction [s/m]: 0
-    switch_force: float = Field(0.2, gt=0, lt=1)  # swing-foot F_n / body weight that switches stance
+    # swing-foot F_n / body weight that switches stance: half, where the new foot carries the
+    # larger share, as the rigid model's reset assumes it carries all (SWITCH_LOAD)
+    switch_force: float = Field(SWITCH_LOAD, gt=0, lt=1)
     rtol: PositiveFloat = 1e-6
     atol: PositiveFloat = 1e-7
     control_period: PositiveFloat | None = None  # [s] the stance switch is checked at this rate: 1e-3
@@ -58,7 +69,7 @@ class MujocoContactSpec(BaseModel):
     timestep: PositiveFloat | None = None  # [s]: 2.5e-4
     integrator: Literal["Euler", "implicitfast", "RK4"] = "implicitfast"
     control_period: PositiveFloat | None = None  # [s]: 1e-3
-    switch_force: float = Field(0.2, gt=0, lt=1)
+    switch_force: float = Field(SWITCH_LOAD, gt=0, lt=1)
     torque_limit: PositiveFloat | None = None  # [N m] motor saturation (None: unlimited)
 
     @model_validator(mode="after")

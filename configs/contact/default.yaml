@@ -10,5 +10,5 @@ stribeck_velocity: 0.01   # m/s
 sigma0: 1000.0        # 1/m: ~0.6 mm bristle deflection at the Coulomb limit
 sigma1: 20.0          # s/m
 sigma2: 0.0           # s/m
-switch_force: 0.2     # the controller switches stance when the new foot carries 20% of body weight
+switch_force: 0.5     # the controller switches stance when the new foot carries half the body weight
 control_period: 0.001 # s

@@ -10,4 +10,4 @@ cone: elliptic
 timestep: 0.00025        # s
 integrator: implicitfast
 control_period: 0.001    # s, the law is held between updates
-switch_force: 0.2        # stance switches when the new foot carries 20% of body weight
+switch_force: 0.5        # stance switches when the new foot carries half the body weight
