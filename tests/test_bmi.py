@@ -1,6 +1,8 @@
 """The BMI core on matrix plants: Lemma 1, Theorem 1, the H2 bound against the discrete
 Lyapunov solution, and the iteration's stop rules."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.linalg import solve_discrete_lyapunov
@@ -75,6 +77,43 @@ def test_h2_step_bound_matches_lyapunov(seed):
     assert step.mu == pytest.approx(np.trace(lin.C @ Wc @ lin.C.T), rel=1e-6)
     assert step.mu == pytest.approx(h2_norm(Ah, Bh, lin.C) ** 2, rel=1e-6)
     assert step.objective < 0.1 * h2_norm(lin.A, lin.B, lin.C) ** 2
+
+
+@pytest.mark.parametrize("seed", [0, 4])
+def test_h2_step_free_and_bounded_equality_forms_agree(seed):
+    """The equality form without the bounds diag(L) ≥ 0 reaches the bounded form's optimum:
+    the bounds only pick one of the 2ⁿ factors of the same P, and the equality itself keeps
+    Â stable (P ≻ 0 solves it only then)."""
+    plant = MatrixPlant.random(6, 10, rho=0.8, nd=3, nc=2, seed=seed, sigma=0.1)
+    lin = plant(np.zeros(10))
+    solver = H2StepSolver(6, 10, 3, 2, w=0.1)
+    free, bounded = (solver._attempt(kind, lin, np.zeros(10), 0.1, 1e-10) for kind in ("free", "bounded"))
+    assert free.solver_success and bounded.solver_success
+    assert free.rho_hat < 1
+    assert free.objective == pytest.approx(bounded.objective, rel=1e-6)
+    np.testing.assert_allclose(free.dxi, bounded.dxi, atol=1e-5)
+
+
+def test_h2_step_cascade_skips_a_solve_no_better_than_the_start():
+    """Ipopt can converge to a KKT point above Δξ = 0: such a "solved" attempt must not end
+    the cascade (the next form's better solve is the step)."""
+    plant = MatrixPlant.random(6, 10, rho=0.8, nd=3, nc=2, seed=0, sigma=0.1)
+    lin = plant(np.zeros(10))
+    start = 0.1 * h2_norm(lin.A, lin.B, lin.C) ** 2
+
+    class WorseFirst(H2StepSolver):
+        def _attempt(self, kind, *args, **kw):
+            res = super()._attempt(kind, *args, **kw)
+            if kind == "free" and not kw:  # the cold free solve: pretend it stopped above the start
+                tried.append(kind)
+                return dataclasses.replace(res, objective=2 * start)
+            tried.append(kind)
+            return res
+
+    tried = []
+    step = WorseFirst(6, 10, 3, 2, w=0.1).solve(lin)
+    assert tried[:2] == ["free", "bounded"]
+    assert step.solver_success and step.objective < start
 
 
 def test_h2_step_refuses_unstable_start():

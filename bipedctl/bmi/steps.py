@@ -276,12 +276,12 @@ class H2StepSolver:
         self.refine_eps, self.refine_iter = refine_eps, refine_iter
         self.max_iter, self.free_iter = max_iter, free_iter
         self._m = n * (n + 1) // 2
-        self._nlps: dict[bool, tuple[dict, LyapunovDerivatives, dict]] = {}
+        self._nlps: dict[bool, dict] = {}
         self._forms: dict[tuple[bool, int], _H2Form] = {}
         self._form(slack=False, max_iter=free_iter)
 
-    def _nlp(self, slack: bool) -> tuple[dict, LyapunovDerivatives, dict]:
-        """The NLP of one form, ε and 1/(wσ²) its last two parameters, and its derivatives."""
+    def _nlp(self, slack: bool) -> dict:
+        """The NLP of one form, ε and 1/(wσ²) its last two parameters."""
         if slack in self._nlps:
             return self._nlps[slack]
         n, p, nd, nc, m = self.n, self.p, self.nd, self.nc, self._m
@@ -303,9 +303,8 @@ class H2StepSolver:
         mu = cs.trace(Cm @ P @ Cm.T)
         nlp = {"x": cs.vertcat(dxi, lL, lR), "p": cs.vertcat(vecA, cs.vec(dA), vecB, cs.vec(dB), cs.vec(Cm), winv, eps),
                "f": mu + winv * cs.dot(dxi, dxi), "g": _lower_entries(lyap, n)}
-        deriv = LyapunovDerivatives(Layout(n, p, False, False, slack, 0.0), self._parse, 0.0)
-        self._nlps[slack] = (nlp, deriv, nlp_derivatives(nlp, deriv))
-        return self._nlps[slack]
+        self._nlps[slack] = nlp
+        return nlp
 
     def _form(self, slack: bool, max_iter: int | None = None) -> _H2Form:
         """The solver of one form with Ipopt's iteration cap ``max_iter`` (default: the cold
@@ -314,7 +313,11 @@ class H2StepSolver:
         if (slack, max_iter) in self._forms:
             return self._forms[slack, max_iter]
         n, p, m = self.n, self.p, self._m
-        nlp, deriv, callbacks = self._nlp(slack)
+        nlp = self._nlp(slack)
+        # derivatives of its own for each solver: two solvers sharing one pair of callbacks
+        # broke the second's first evaluation (Invalid_Number_Detected at iteration 0)
+        deriv = LyapunovDerivatives(Layout(n, p, False, False, slack, 0.0), self._parse, 0.0)
+        callbacks = nlp_derivatives(nlp, deriv)
         # the free form's iterates can overflow on a start it does not solve (Ipopt then stops
         # and the cascade goes on): no CasADi warning for those evaluations
         solver = cs.nlpsol(f"h2_step_{'slack' if slack else 'eq'}", "ipopt", nlp,
