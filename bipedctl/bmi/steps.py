@@ -273,12 +273,14 @@ class H2StepSolver:
                  refine_iter: int = 100) -> None:
         self.n, self.p, self.nd, self.nc, self.w, self.eps = n, p, nd, nc, w, eps
         self.eps_floor, self.singular = eps_floor, singular
-        self.refine_eps, self.refine_iter = refine_eps, refine_iter
-        self.max_iter, self.free_iter = max_iter, free_iter
+        # max_iter caps every solve (a study's h2.step_iterations): the free form's and the
+        # continuation's own caps only lower it
+        self.refine_eps, self.refine_iter = refine_eps, min(refine_iter, max_iter)
+        self.max_iter, self.free_iter = max_iter, min(free_iter, max_iter)
         self._m = n * (n + 1) // 2
         self._nlps: dict[bool, dict] = {}
         self._forms: dict[tuple[bool, int], _H2Form] = {}
-        self._form(slack=False, max_iter=free_iter)
+        self._form(slack=False, max_iter=self.free_iter)
 
     def _nlp(self, slack: bool) -> dict:
         """The NLP of one form, ε and 1/(wσ²) its last two parameters."""
