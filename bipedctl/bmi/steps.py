@@ -236,8 +236,9 @@ class H2StepSolver:
     Two forms of the Lyapunov inequality: the equality P = ÂPÂᵀ + B̂B̂ᵀ + εI (tight at the
     optimum; fast and accurate) first, and, when Ipopt does not solve that one to a stable
     Â, the slack form P − ÂPÂᵀ − B̂B̂ᵀ − εI = RRᵀ (slower, degenerate at the optimum, but
-    it recovers the starts where the equality form stalls). Each NLP is built once, ε one of
-    its parameters, the slack form only when first needed.
+    it recovers the starts where the equality form stalls). ε is an NLP parameter; each form
+    gets one solver per Ipopt cap it is run with (free, bounded, continuation), each built
+    when first needed, with derivative callbacks of its own.
 
     The equality form is solved without bounds first ("free"), then with diag(L) ≥ 0. The
     bounds are not needed: P = LLᵀ whatever the signs of diag(L), and the equality with ε > 0
