@@ -228,6 +228,30 @@ def test_reduced_h2_step_stops_short_of_the_stability_boundary():
     assert step.mu < h2_norm(lin.A, lin.B, lin.C) ** 2
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_reduced_h2_step_with_the_barrier_is_solved_inside_the_cap(seed):
+    """Where H2 keeps falling up to the cap (w = 1, n = 17), the walled step stops on it with
+    a nonzero gradient (the line search bisecting against the wall); with the barrier on
+    ρ(Â) < cap the step ends inside it at a zero gradient and a lower true objective
+    w µ + ‖Δξ‖² (µ the Lyapunov H2² of the step, not the barrier's objective)."""
+    from bipedctl.bmi.nonsmooth import ReducedH2Step
+
+    lin = MatrixPlant.random(17, 78, rho=0.8, seed=seed)(np.zeros(78))
+    walled = ReducedH2Step(w=1.0, max_rho=0.9, barrier=0.0)
+    wall = walled.solve(lin)
+    solver = ReducedH2Step(w=1.0, max_rho=0.9)
+    step = solver.solve(lin)
+    assert not wall.solver_success and wall.rho_hat == pytest.approx(0.9, abs=1e-6)
+    assert step.solver_success, step.solver_status
+    assert solver.last_gradient <= 1e-4 * max(1.0, step.objective)
+    assert step.rho_hat < 0.9 - 1e-3
+    assert step.objective < wall.objective
+    A, B = lin.A_hat(step.dxi), lin.B_hat(step.dxi)
+    mu = h2_norm(A, B, lin.C) ** 2
+    assert step.mu == pytest.approx(mu, rel=1e-9)
+    assert step.objective == pytest.approx(mu + step.dxi @ step.dxi, rel=1e-12)
+
+
 def test_planar_h2_design_with_the_reduced_step(planar_plant, planar_design):
     from bipedctl.bmi import design_h2
     from bipedctl.bmi.nonsmooth import ReducedH2Step

@@ -163,10 +163,20 @@ class ReducedH2Step:
     BFGS with the weak-Wolfe search (an unstable trial is "too far"). µ is the true H2² of
     the linearized model, not a bound that Ipopt may leave loose at its iteration cap, and
     the step is solved when the gradient vanishes (issue: every H2 step of the 3D studies
-    ended at Ipopt's cap)."""
+    ended at Ipopt's cap).
 
-    def __init__(self, w: float = 0.1, max_iter: int = 500, gtol: float = 1e-6, max_rho: float = 1.0) -> None:
-        self.w, self.max_iter, self.gtol, self.max_rho = w, max_iter, gtol, max_rho
+    The margin ρ(Â) < cap is a barrier, not a wall: ``barrier`` · µ⁰ tr W_c / n is added, W_c =
+    M W_c Mᵀ + I the certificate of M = Â/cap (tr W_c ≥ n, → ∞ as ρ(Â) → cap; µ⁰ the start's
+    H2²). Where H2 keeps falling up to the cap (a mode C barely sees, or max_rho binding) the
+    walled step ended on the cap with a nonzero gradient, "not solved"; with the barrier its
+    minimum is inside, smooth, and BFGS reaches a zero gradient. The reported µ and objective
+    are the true H2² and w µ + ‖Δξ‖². BFGS ends where no decrease is measurable; on the
+    families of bench/bench_direct.py (n = 17 and 27) the gradient there is 3e-7–7e-5 of |f|,
+    so "solved" is ‖∇f‖ ≤ gtol max(1, |f|) with ReducedExpStep's gtol, 1e-4."""
+
+    def __init__(self, w: float = 0.1, max_iter: int = 3000, gtol: float = 1e-4, max_rho: float = 1.0,
+                 barrier: float = 1e-5) -> None:
+        self.w, self.max_iter, self.gtol, self.max_rho, self.barrier = w, max_iter, gtol, max_rho, barrier
         self.last_gradient = float("nan")
 
     def solve(self, lin: Linearization, dxi0: np.ndarray | None = None, w: float | None = None) -> StepResult:
@@ -181,15 +191,18 @@ class ReducedH2Step:
         # the step stops halfway from ρ(A) to 1 at most, and design_h2 scales it back to the
         # margin it keeps
         cap = max(self.max_rho, 0.5 * (1 + rho0))
+        start = _after(lin, x0)
+        weight = self.barrier * w * h2_squared_gradient(start)[0] / lin.n
 
-        def f(z):  # the Cholesky step's objective w µ + η, in the same units
+        def f(z):  # the Cholesky step's objective w µ + η, in the same units, and the barrier
             after = _after(lin, z)
             if spectral_radius(after.A) >= cap:
                 return np.inf, np.zeros_like(z)
             mu, g = h2_squared_gradient(after)
-            return w * mu + z @ z, w * g + 2 * z
+            tr, g_tr = _certificate_trace(after, cap) if weight else (0.0, 0.0)
+            return w * mu + z @ z + weight * tr, w * g + 2 * z + weight * g_tr
 
-        x, fx, status, it = bfgs(f, x0, max_iter=self.max_iter, tol=1e-14)
+        x, fx, status, it = bfgs(f, x0, max_iter=self.max_iter, tol=1e-14, smooth=weight > 0)
         grad = f(x)[1]
         self.last_gradient = float(np.linalg.norm(grad))
         solved = bool(self.last_gradient <= self.gtol * max(1.0, abs(fx)))
@@ -198,6 +211,16 @@ class ReducedH2Step:
         mu = float(np.trace(after.C @ P @ after.C.T))
         return StepResult(x, mu, float(x @ x), P, f"BFGS {status}" + ("" if solved else " (gradient not zero)"),
                           solved, it, time.perf_counter() - t0, spectral_radius(after.A), w * mu + float(x @ x))
+
+
+def _certificate_trace(lin: Linearization, cap: float) -> tuple[float, np.ndarray]:
+    """tr W_c, W_c = M W_c Mᵀ + I with M = Â/cap, and its gradient in Δξ (the adjoint V =
+    MᵀVM + I gives ∂ tr W_c/∂M = 2VMW_c, as in ReducedExpStep)."""
+    M = lin.A / cap
+    W = solve_discrete_lyapunov(M, np.eye(lin.n))
+    V = solve_discrete_lyapunov(M.T, np.eye(lin.n))
+    G = 2 * V @ M @ W
+    return float(np.trace(W)), np.tensordot(lin.dA, G, axes=([1, 2], [0, 1])) / cap
 
 
 def _after(lin: Linearization, dxi: np.ndarray) -> Linearization:
