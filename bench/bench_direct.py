@@ -148,13 +148,26 @@ def robot_3d() -> dict:
           f"{exp['bfgs_minimum']['rho']:.3f} in {exp['bfgs_minimum']['seconds']} s", flush=True)
     shipped = Study.open(config_path("studies", "biped3d-exp"), Path("results/biped3d-exp/controller.yaml"))
     h2 = h2_runs(plant, shipped.layout.xi0, scale)
+    # the reduced steps (every one solved, the cap a barrier) up to 30 iterations: the paper's
+    # −57% is reached, but that design falls in MuJoCo and on rigid ground (results/README.md)
+    c, t0 = Counted(plant), time.perf_counter()
+    res = design_h2(c, shipped.layout.xi0, w=0.1, max_iter=30, max_rho=0.9, scale=scale,
+                    solver=ReducedH2Step(w=0.1, max_rho=0.9))
+    h2["bmi_reduced_30"] = {"h2": res.final.h2_norm, "reduction": 1 - res.final.h2_norm / h2["start_h2"],
+                            "rho": res.final.spectral_radius, "seconds": round(time.perf_counter() - t0, 2),
+                            "evaluations": len(c.trace), "steps": len(res.iterations),
+                            "unsolved_steps": sum(not _solved(r.solver_status) for r in res.iterations),
+                            "slowest_step": round(max(r.bmi_seconds for r in res.iterations), 3)}
     print(f"3D H2 from the shipped exp design ({h2['start_h2']:.3f}): BMI −{100 * h2['bmi']['reduction']:.0f}% "
           f"in {h2['bmi']['seconds']} s (ρ {h2['bmi']['rho']:.3f}), reduced steps "
           f"−{100 * h2['bmi_reduced']['reduction']:.0f}% in {h2['bmi_reduced']['seconds']} s "
           f"(ρ {h2['bmi_reduced']['rho']:.3f}), BFGS −{100 * h2['bfgs']['reduction']:.0f}% "
           f"in {h2['bfgs']['seconds']} s (ρ {h2['bfgs']['rho']:.3f}), with the barrier "
           f"−{100 * h2['bfgs_barrier']['reduction']:.0f}% in {h2['bfgs_barrier']['seconds']} s "
-          f"(ρ {h2['bfgs_barrier']['rho']:.3f})", flush=True)
+          f"(ρ {h2['bfgs_barrier']['rho']:.3f}); reduced steps, 30 iterations "
+          f"−{100 * h2['bmi_reduced_30']['reduction']:.0f}% in {h2['bmi_reduced_30']['seconds']} s "
+          f"(ρ {h2['bmi_reduced_30']['rho']:.3f}, {h2['bmi_reduced_30']['unsolved_steps']} of "
+          f"{h2['bmi_reduced_30']['steps']} steps unsolved)", flush=True)
     return {"exp": exp, "h2": h2}
 
 
