@@ -436,3 +436,22 @@ def test_design_with_reduced_exp_steps_reaches_the_target():
         res = design_exp(p, np.zeros(78), w=5.0, max_iter=30, target_rho=0.65, solver=ReducedExpStep(w=5.0))
         assert res.ok and res.final.spectral_radius < 0.65, (seed, res.reason)
         assert all(r.solver_status.startswith("BFGS") for r in res.iterations)
+
+
+def test_bfgs_update_is_the_product_form_and_meets_the_secant_equation():
+    """The rank-two expansion equals (I − ρsyᵀ) H (I − ρysᵀ) + ρssᵀ to rounding, stays
+    symmetric, and maps y to s (H⁺y = s)."""
+    from bipedctl.bmi.direct import bfgs_update
+
+    rng = np.random.default_rng(3)
+    R = rng.normal(size=(30, 30))
+    H = R @ R.T + np.eye(30)
+    s, y = rng.normal(size=30), rng.normal(size=30)
+    y += 2 * s  # sᵀy > 0, as the line search guarantees
+    rho = 1 / (s @ y)
+    V = np.eye(30) - rho * np.outer(s, y)
+    product = V @ H @ V.T + rho * np.outer(s, s)
+    new = bfgs_update(H, s, y)
+    assert np.abs(new - product).max() < 1e-12 * np.abs(product).max()
+    assert np.abs(new - new.T).max() < 1e-12 * np.abs(new).max()
+    assert np.allclose(new @ y, s, rtol=1e-12, atol=1e-12)

@@ -97,6 +97,15 @@ def weak_wolfe(f, x, fx, gx, d, c1: float = 1e-4, c2: float = 0.9, max_iter: int
 Objective = Callable[[np.ndarray], tuple[float, np.ndarray]]
 
 
+def bfgs_update(H: np.ndarray, s: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The BFGS inverse-Hessian update (I − ρsyᵀ) H (I − ρysᵀ) + ρssᵀ, ρ = 1/sᵀy, as its
+    rank-two expansion: O(p²) where the product form costs two p×p products (at p = 275
+    22 ms against 2 ms per iteration, most of a reduced n = 27 step's time)."""
+    sy = s @ y
+    Hy = H @ y
+    return H + ((sy + y @ Hy) / sy**2) * np.outer(s, s) - (np.outer(Hy, s) + np.outer(s, Hy)) / sy
+
+
 def bfgs(f: Objective, x0: np.ndarray, *, max_iter: int, stop: Callable[[np.ndarray, float], bool] | None = None,
          tol: float = 1e-10, on_iteration: Callable[[int, np.ndarray, float, float], None] | None = None,
          smooth: bool = False) -> tuple[np.ndarray, float, str, int]:
@@ -128,8 +137,7 @@ def bfgs(f: Objective, x0: np.ndarray, *, max_iter: int, stop: Callable[[np.ndar
             return x, fx, "target met", it
         sy = s @ y
         if sy > 1e-16 * np.linalg.norm(s) * np.linalg.norm(y):
-            V = eye - np.outer(s, y) / sy
-            H = V @ H @ V.T + np.outer(s, s) / sy
+            H = bfgs_update(H, s, y)
         if gain < tol * max(1.0, abs(fx)):
             return x, fx, "converged (no further decrease)", it
     return x, fx, "maximum iterations", max_iter

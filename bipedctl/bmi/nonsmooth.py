@@ -27,7 +27,7 @@ import time
 import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 
-from bipedctl.bmi.direct import bfgs, h2_squared_gradient, radius_gradient, weak_wolfe
+from bipedctl.bmi.direct import bfgs, bfgs_update, h2_squared_gradient, radius_gradient, weak_wolfe
 from bipedctl.bmi.linear import Linearization, spectral_radius
 from bipedctl.bmi.steps import StepResult
 
@@ -68,11 +68,8 @@ class NonsmoothExpStep:
             t, fn, gn = found
             s, y = t * d, gn - gx
             x, improvement, fx, gx = x + s, fx - fn, fn, gn
-            sy = s @ y
-            if sy > 1e-16:
-                rho = 1.0 / sy
-                V = np.eye(lin.p) - rho * np.outer(s, y)
-                H = V @ H @ V.T + rho * np.outer(s, s)
+            if s @ y > 1e-16:
+                H = bfgs_update(H, s, y)
             if improvement < self.tol * max(1.0, abs(fx)):
                 status = "converged"
                 break
