@@ -189,3 +189,28 @@ def test_mujoco_stride_map_lands_on_its_section_and_a_whipped_robot_falls(study3
     fast = MujocoStrideMap(MujocoSimulator(st.model, orbit, st.layout, st.layout.xi0, c, laws={"R": whip, "L": whip}))
     with pytest.raises(Fell, match="joint rates"):
         fast.stride(orbit.x_star, max_time=0.5 * orbit.T)
+
+
+def test_mujoco_ground_per_foot_is_the_floor_when_flat_and_steps_up_with_stairs(study3d):
+    """A plane per foot at height 0 walks as the one floor does; with ground[k] = 2 mm each
+    foot's plane moves 2 mm above the other's while it swings, so after six touchdowns (the
+    first is the start's, on the flat) the feet stand on planes 8 and 10 mm up and the torso
+    has climbed with them."""
+    from bipedctl.sim.mujoco_sim import MujocoSimulator
+
+    st, orbit = study3d
+    ctrl = Path(__file__).parents[1] / "results" / "biped3d-exp" / "controller.yaml"
+    design = Study.open(config_path("studies", "biped3d-exp"), ctrl)
+    c = MujocoContactSpec(time_constant=0.004, foot_radius=0.01)
+    flat = MujocoSimulator(st.model, orbit, design.layout, design.layout.xi0, c).run(steps=3)
+    per_foot = MujocoSimulator(st.model, orbit, design.layout, design.layout.xi0, c, uneven_ground=True)
+    same = per_foot.run(steps=3, ground=np.zeros(3))
+    np.testing.assert_allclose(same.samples, flat.samples, atol=1e-9)
+    stairs = per_foot.run(steps=6, ground=np.full(6, 0.002), keep_trajectories=True)
+    assert not stairs.fell, stairs.reason
+    levels = sorted(per_foot.data.mocap_pos[g][2] for g in per_foot.grounds)
+    np.testing.assert_allclose(levels, [0.008, 0.010], atol=1e-12)
+    climbed = stairs.base_translations[-1][-1, -1] - stairs.base_translations[0][-1, 0]
+    assert 0.006 < climbed < 0.016
+    with pytest.raises(ValueError, match="uneven_ground"):
+        MujocoSimulator(st.model, orbit, design.layout, design.layout.xi0, c).run(steps=1, ground=np.zeros(1))

@@ -101,11 +101,13 @@ def test_default_grid_is_the_issues():
     assert g.trials == 10 and g.steps == 100 and g.perturb == 0.01
     models = [c.model for c in g.cells]
     # the issue's 5 MuJoCo contacts, a near-rigid one (1 mm feet) beside them, and near-rigid
-    # MuJoCo under the rigid cells' σ = 1e-2 and ±10% masses
-    assert models.count("compliant") == 7 and models.count("mujoco") == 8
+    # MuJoCo under the rigid cells' σ = 1e-2, ±10% masses, −2 mm stairs and 1 mm footholds
+    assert models.count("compliant") == 7 and models.count("mujoco") == 10
     near_rigid = [c for c in g.cells if c.model == "mujoco" and c.contact.get("foot_radius") == 0.001]
-    rigid_checks = {(c.disturbance, c.mass_error) for c in near_rigid if c.contact.get("friction") == 0.6}
-    assert rigid_checks == {(1e-2, 0.0), (0.0, 0.1)}
+    rigid_checks = {(c.disturbance, c.mass_error, c.ground_step, c.ground_roughness)
+                    for c in near_rigid if c.contact.get("friction") == 0.6}
+    assert rigid_checks == {(1e-2, 0.0, 0.0, 0.0), (0.0, 0.1, 0.0, 0.0), (0.0, 0.0, -0.002, 0.0),
+                            (0.0, 0.0, 0.0, 0.001)}
 
 
 @pytest.mark.parametrize("name", ["default", "fast", "disturbance-sweep"])
@@ -122,7 +124,7 @@ def test_shipped_grids_load(name):
     ("cells:\n  - {name: a, model: compliant, contact: {stifness: 1.0e6}}\n", "cells[0].contact.stifness"),
     ("cells:\n  - {name: a, model: mujoco, contact: {time_constant: -1}}\n", "cells[0].contact.time_constant"),
     ("cells:\n  - {name: a, model: rigid}\n  - {name: a, model: rigid}\n", "duplicate cell name"),
-    ("cells:\n  - {name: a, model: mujoco, ground_step: 0.002}\n", "uneven ground is a rigid-model condition"),
+    ("cells:\n  - {name: a, model: compliant, ground_step: 0.002}\n", "uneven ground is a rigid or MuJoCo condition"),
     ("cells:\n  - {name: a, model: rigid, ground_roughness: -0.001}\n", "cells[0].ground_roughness"),
     ("trials: 0\ncells:\n  - {name: a, model: rigid}\n", "trials"),
     ("trial_seconds: 0\ncells:\n  - {name: a, model: rigid}\n", "trial_seconds"),

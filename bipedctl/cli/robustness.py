@@ -56,8 +56,9 @@ def cell_trial(study: Path | None, controller: Path | None, cell: Cell, steps: i
     limit = (GaitScale.of(st.model).resolved(load_gait(st.paths["gait"])).torque_limit
              if cell.torque_limit == "gait" else cell.torque_limit)
     ground = cell.ground(steps, rng)
-    sim = make_simulator(st, orbit, st.layout.xi0, cell.model, cell.contact_spec(), steps, limit, robot)
-    uneven = {} if ground is None else {"ground": ground}  # a rigid-model condition
+    sim = make_simulator(st, orbit, st.layout.xi0, cell.model, cell.contact_spec(), steps, limit, robot,
+                         uneven_ground=ground is not None)
+    uneven = {} if ground is None else {"ground": ground}  # rigid or MuJoCo
     r = sim.run(x0, steps, d, time_limit=time_limit, **uneven)
     out = {"seed": seed, "fell": r.fell, "reason": r.reason, "steps": r.steps,
            "seconds": time.perf_counter() - t0,

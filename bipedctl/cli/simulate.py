@@ -53,17 +53,18 @@ def check_model(model: str, contact: Path | None) -> None:
 
 
 def make_simulator(st: Study, orbit, xi, model: str = "rigid", contact=None, steps: int = 0,
-                   torque_limit: float | None = None, robot=None):
+                   torque_limit: float | None = None, robot=None, uneven_ground: bool = False):
     """A simulator of the study's closed loop; ``contact`` a spec object; ``robot`` (a model)
     replaces the study's robot in the simulated plant (model mismatch: the law and orbit
-    stay the design's)."""
+    stay the design's); ``uneven_ground``: MuJoCo with a plane per foot, for a ``ground``
+    profile in its run (the rigid simulator takes one as it is)."""
     plant = robot or st.model
     if model == "compliant":
         return CompliantSimulator(plant, orbit, st.layout, xi, contact, torque_limit=torque_limit, law_model=st.model)
     if model == "mujoco":
         if torque_limit is not None:
             contact = (contact or MujocoContactSpec()).model_copy(update={"torque_limit": torque_limit})
-        return MujocoSimulator(plant, orbit, st.layout, xi, contact, law_model=st.model)
+        return MujocoSimulator(plant, orbit, st.layout, xi, contact, law_model=st.model, uneven_ground=uneven_ground)
     friction = load_gait(st.paths["gait"]).friction
     return RigidSimulator(plant, orbit, st.layout, xi, friction=friction, torque_limit=torque_limit,
                           compile=steps >= 40 and robot is None,  # compiling pays off from ~40 steps

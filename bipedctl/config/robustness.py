@@ -27,7 +27,7 @@ class Cell(Strict):
     disturbance: float = Field(0.0, ge=0)  # std of d[k] on the post-impact velocities [rad/s]
     mass_error: float = Field(0.0, ge=0, lt=1)  # every link mass and inertia × U(1 − a, 1 + a), per trial
     torque_limit: float | Literal["gait"] | None = None  # saturation [N m]; "gait": the gait's limit
-    # rigid ground that is not flat: every touchdown ground_step higher than its stance foot
+    # ground that is not flat (rigid or MuJoCo): every touchdown ground_step higher than its stance foot
     # (stairs), and footholds at heights N(0, ground_roughness²) each [m]
     ground_step: float = Field(0.0, ge=-0.05, le=0.05)
     ground_roughness: float = Field(0.0, ge=0, le=0.05)
@@ -63,8 +63,8 @@ class RobustnessGrid(Strict):
             if c.name in names:
                 errs.append((f"cells[{i}].name", f"duplicate cell name {c.name!r}"))
             names.add(c.name)
-            if (c.ground_step or c.ground_roughness) and c.model != "rigid":
-                errs.append((f"cells[{i}].ground_step", "uneven ground is a rigid-model condition"))
+            if (c.ground_step or c.ground_roughness) and c.model == "compliant":
+                errs.append((f"cells[{i}].ground_step", "uneven ground is a rigid or MuJoCo condition"))
             if c.contact and c.model == "rigid":
                 errs.append((f"cells[{i}].contact", "the rigid model has no contact parameters"))
                 continue

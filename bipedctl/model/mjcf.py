@@ -24,6 +24,11 @@ from bipedctl.model.kinematics import AXIS_INDEX, axis_rotation
 from bipedctl.model.units import in_robot_units
 
 FOOT_GEOM = {"right": "right_foot", "left": "left_foot"}
+# uneven ground (to_mjcf's ground_per_foot): one plane per foot, each foot colliding with its
+# own only (the collision bits below), each in a mocap body of the same name so that it can
+# move while its foot swings (a world geom's pose is computed once, at load)
+FOOT_GROUND = {"right": "right_ground", "left": "left_ground"}
+_FOOT_BIT = {"right": 1, "left": 2}
 
 
 def _vec(v) -> str:
@@ -133,8 +138,20 @@ def _foot_center(point, radius: float) -> np.ndarray:
     return p - radius * p / np.linalg.norm(p)
 
 
-def to_mjcf(spec: RobotSpec, contact: MujocoContactSpec | None = None) -> str:
-    """The robot on a floor as an MJCF document."""
+def _grounds(c: MujocoContactSpec, solref: str, solimp: str, per_foot: bool) -> list[str]:
+    """The floor, or a plane per foot, each in its mocap body (FOOT_GROUND)."""
+    def plane(name: str, bit: int) -> str:
+        return (f'<geom name="{name}" type="plane" size="0 0 1" contype="0" conaffinity="{bit}" '
+                f'friction="{c.friction:.10g} 0.005 0.0001" solref="{solref}" solimp="{solimp}" condim="3"/>')
+    if not per_foot:
+        return [f"    {plane('floor', 1)}"]
+    return [f'    <body name="{FOOT_GROUND[f]}" mocap="true">{plane(FOOT_GROUND[f], _FOOT_BIT[f])}</body>'
+            for f in ("right", "left")]
+
+
+def to_mjcf(spec: RobotSpec, contact: MujocoContactSpec | None = None, ground_per_foot: bool = False) -> str:
+    """The robot on a floor as an MJCF document; ``ground_per_foot``: a plane per foot
+    instead of one floor (FOOT_GROUND), for ground that is not flat (MujocoSimulator)."""
     c = in_robot_units(contact or MujocoContactSpec(), spec)
     free = uses_free_joint(spec)
     feet_on = {f.link: (side, f.point) for side, f in spec.feet.items()}
@@ -163,7 +180,8 @@ def to_mjcf(spec: RobotSpec, contact: MujocoContactSpec | None = None) -> str:
             side, point = feet_on[lk.name]
             out.append(f'{pad}  <geom name="{FOOT_GEOM[side]}" type="sphere" size="{c.foot_radius:.10g}" '
                        f'pos="{_vec(_foot_center(point, c.foot_radius))}" friction="{c.friction:.10g} 0.005 0.0001" '
-                       f'solref="{solref}" solimp="{solimp}" condim="3" contype="1" conaffinity="0"/>')
+                       f'solref="{solref}" solimp="{solimp}" condim="3" '
+                       f'contype="{_FOOT_BIT[side] if ground_per_foot else 1}" conaffinity="0"/>')
         for ch in children.get(lk.name, []):
             out += body(ch, depth + 1)
         out.append(f"{pad}</body>")
@@ -178,8 +196,7 @@ def to_mjcf(spec: RobotSpec, contact: MujocoContactSpec | None = None) -> str:
         f'cone="{c.cone}"/>',
         "  <default><geom contype=\"0\" conaffinity=\"0\"/></default>",
         "  <worldbody>",
-        f'    <geom name="floor" type="plane" size="0 0 1" contype="0" conaffinity="1" '
-        f'friction="{c.friction:.10g} 0.005 0.0001" solref="{solref}" solimp="{solimp}" condim="3"/>',
+        *_grounds(c, solref, solimp, ground_per_foot),
         *body(root, 2),
         "  </worldbody>",
         "  <actuator>",

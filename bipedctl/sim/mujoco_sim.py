@@ -18,7 +18,7 @@ from bipedctl.codegen import Buffered
 from bipedctl.config.contact import MujocoContactSpec
 from bipedctl.control.layout import ControllerLayout
 from bipedctl.gait.orbit import Orbit
-from bipedctl.model.mjcf import FOOT_GEOM, BaseMap, to_mjcf, uses_free_joint
+from bipedctl.model.mjcf import FOOT_GEOM, FOOT_GROUND, BaseMap, to_mjcf, uses_free_joint
 from bipedctl.model.robot import RobotModel
 from bipedctl.model.units import in_robot_units
 from bipedctl.sim.law import stance_laws
@@ -51,11 +51,13 @@ class MujocoSimulator:
 
     def __init__(self, model: RobotModel, orbit: Orbit, layout: ControllerLayout, xi: np.ndarray,
                  contact: MujocoContactSpec | None = None, min_hip_height: float | None = None,
-                 laws: dict[str, cs.Function] | None = None, law_model: RobotModel | None = None) -> None:
+                 laws: dict[str, cs.Function] | None = None, law_model: RobotModel | None = None,
+                 uneven_ground: bool = False) -> None:
         mj = self.mujoco = import_mujoco()
         self.model, self.orbit = model, orbit
         self.contact = c = in_robot_units(contact or MujocoContactSpec(), model.spec)
-        self.mj = mj.MjModel.from_xml_string(to_mjcf(model.spec, c))
+        # uneven_ground: a plane per foot (run's ``ground``); the flat floor otherwise
+        self.mj = mj.MjModel.from_xml_string(to_mjcf(model.spec, c, ground_per_foot=uneven_ground))
         self.data = mj.MjData(self.mj)
         self.n, self.nt, self.ne = model.n, model.n_translation, model.n_ext
         self.free = uses_free_joint(model.spec)
@@ -64,6 +66,8 @@ class MujocoSimulator:
         laws, self.starts = stance_laws(model, orbit, layout, xi, c.torque_limit, laws, law_model)
         self.laws = {s: Buffered(f) for s, f in laws.items()}
         self.feet = [mj.mj_name2id(self.mj, mj.mjtObj.mjOBJ_GEOM, FOOT_GEOM[s]) for s in ("right", "left")]
+        self.grounds = ([int(self.mj.body_mocapid[mj.mj_name2id(self.mj, mj.mjtObj.mjOBJ_BODY, FOOT_GROUND[s])])
+                         for s in ("right", "left")] if uneven_ground else None)  # mocap indices
         self.substeps = max(1, round(c.control_period / c.timestep))
         self.control_period = self.substeps * self.mj.opt.timestep
         self.weight = model.weight
@@ -124,11 +128,35 @@ class MujocoSimulator:
         return out
 
     # -- walking ----------------------------------------------------------------------------
+    def _ground_levels(self, ground: np.ndarray | None) -> np.ndarray:
+        """Each foot's ground height (right, left), both planes back at 0 for a new walk."""
+        if ground is not None and self.grounds is None:
+            raise ValueError("uneven ground needs the simulator built with uneven_ground=True")
+        for g in self.grounds or ():
+            self.data.mocap_pos[g][2] = 0.0
+        return np.zeros(2)
+
+    def _lower_or_raise(self, levels: np.ndarray, foot: int, target: float) -> bool:
+        """Move ``foot``'s plane to ``target`` once that foot is off the ground (unloaded and
+        3 mm above its plane), so the next touchdown meets it; False while it is not yet."""
+        if self.normal_forces()[foot] > 0:
+            return False
+        if self.data.geom_xpos[self.feet[foot]][2] - self.contact.foot_radius - levels[foot] < 0.003:
+            return False
+        self.data.mocap_pos[self.grounds[foot]][2] = levels[foot] = target
+        return True
+
     def run(self, x0: np.ndarray | None = None, steps: int = 100, disturbances: np.ndarray | None = None,
-            keep_trajectories: bool = False, progress=None, time_limit: float | None = None) -> SimulationResult:
+            keep_trajectories: bool = False, progress=None, time_limit: float | None = None,
+            ground: np.ndarray | None = None) -> SimulationResult:
         """Start at x0 (default x*) in right stance as the left foot touches down; samples the
-        state and COM velocity at mid left stance of every stride."""
+        state and COM velocity at mid left stance of every stride. ``ground[k]`` is the height
+        of the touchdown ending the k-th stance after the first switch above that stance
+        foot's ground (the rigid simulator's convention; default flat): the swinging foot's
+        plane moves there once the foot has left the ground."""
         mj, d, n, nt = self.mujoco, self.data, self.n, self.nt
+        levels = self._ground_levels(ground)
+        moving: tuple[int, float] | None = None  # (foot, its ground's next height) until moved
         self.place(self.x_star if x0 is None else np.asarray(x0, dtype=float))
         sw = StanceSwitching.for_orbit(self.orbit, self.weight, self.contact.switch_force, self.min_hip_height)
         sw.deadline = deadline(time_limit)  # a walk that takes longer stops, unfinished
@@ -149,7 +177,10 @@ class MujocoSimulator:
             x = np.concatenate([qe[nt:], qde[nt:]])
             if d.ncon:
                 max_pen = max(max_pen, float(-min(0.0, d.contact.dist.min())))
-            _, event = sw.scan(np.array([t]), self.normal_forces()[:, None], np.array([qe[nt - 1]]),
+            if moving is not None and self._lower_or_raise(levels, *moving):
+                moving = None
+            stance_ground = levels[0 if sw.stance == "R" else 1]
+            _, event = sw.scan(np.array([t]), self.normal_forces()[:, None], np.array([qe[nt - 1] - stance_ground]),
                                np.abs(qde[nt:]).max(keepdims=True))
             if sw.section_index(x[:n, None]) is not None:
                 samples.append(x)
@@ -161,7 +192,11 @@ class MujocoSimulator:
             if event == "switch":
                 log.close(sw.stance)
                 log.start(t, x, qe[:nt])
-                if sw.switch(t) == "R" and disturbances is not None:
+                new = sw.switch(t)
+                if ground is not None and sw.done - 1 < len(ground):  # the lifting foot's next ground
+                    stance_foot = 0 if new == "R" else 1
+                    moving = (1 - stance_foot, levels[stance_foot] + float(ground[sw.done - 1]))
+                if new == "R" and disturbances is not None:
                     qde = qde.copy()
                     qde[nt:] += disturbances[(sw.done - 1) // 2]
                     self.set_extended(qe, qde)

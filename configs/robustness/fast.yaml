@@ -34,3 +34,7 @@ cells:
   - {name: rigid-step+2mm, model: rigid, ground_step: 0.002}
   - {name: rigid-step-2mm, model: rigid, ground_step: -0.002}
   - {name: rigid-uneven-1mm, model: rigid, ground_roughness: 0.001}
+  # the same grounds in near-rigid MuJoCo (µ 0.6, as the rigid cells): a plane per foot, the
+  # swinging foot's moved to its next touchdown height once it has left the ground
+  - {name: mujoco-1ms-r1mm-step-2mm, model: mujoco, ground_step: -0.002, contact: {time_constant: 0.001, foot_radius: 0.001, friction: 0.6, timestep: 0.0001, control_period: 0.00025}}
+  - {name: mujoco-1ms-r1mm-uneven-1mm, model: mujoco, ground_roughness: 0.001, contact: {time_constant: 0.001, foot_radius: 0.001, friction: 0.6, timestep: 0.0001, control_period: 0.00025}}
