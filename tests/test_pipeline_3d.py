@@ -132,6 +132,8 @@ def test_h2_step_on_the_3d_plant_solves_with_an_exact_bound(setup):
     A, B = lin.A_hat(step.dxi), lin.B_hat(step.dxi)
     assert step.mu == pytest.approx(h2_norm(A, B, lin.C) ** 2, rel=1e-9)
     np.testing.assert_allclose(step.W, solve_discrete_lyapunov(A, B @ B.T), rtol=1e-9, atol=1e-9)
-    best = ReducedH2Step(w=0.1).solve(lin)
+    # the exact reduced step: no barrier on the cap (with it the optimum moves by 5e-5, to
+    # 2.59171, inside the stability margin; here the cap of 1 is far from binding)
+    best = ReducedH2Step(w=0.1, barrier=0.0).solve(lin)
     assert best.objective <= step.objective <= best.objective * (1 + 1e-3)
     assert step.objective < 0.5 * 0.1 * h2_norm(lin.A, lin.B, lin.C) ** 2
