@@ -137,11 +137,12 @@ class MujocoSimulator:
         return np.zeros(2)
 
     def _lower_or_raise(self, levels: np.ndarray, foot: int, target: float) -> bool:
-        """Move ``foot``'s plane to ``target`` once that foot is off the ground (unloaded and
-        3 mm above its plane), so the next touchdown meets it; False while it is not yet."""
+        """Move ``foot``'s plane to ``target`` once that foot is off the ground (unloaded, and
+        3 mm above both its plane and the target: a plane raised to just under a foot that has
+        only begun to lift would scuff it), so the next touchdown meets it; False while not."""
         if self.normal_forces()[foot] > 0:
             return False
-        if self.data.geom_xpos[self.feet[foot]][2] - self.contact.foot_radius - levels[foot] < 0.003:
+        if self.data.geom_xpos[self.feet[foot]][2] - self.contact.foot_radius - max(levels[foot], target) < 0.003:
             return False
         self.data.mocap_pos[self.grounds[foot]][2] = levels[foot] = target
         return True
