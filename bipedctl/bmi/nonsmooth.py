@@ -111,14 +111,11 @@ class ReducedExpStep:
         A_hat = lin.A_hat(dxi)
         if not r > spectral_radius(A_hat):
             return np.inf, np.zeros_like(z)
-        M = A_hat / r
-        W = solve_discrete_lyapunov(M, np.eye(lin.n))
-        V = solve_discrete_lyapunov(M.T, np.eye(lin.n))
-        G = 2 * V @ M @ W  # ∂ tr W_r / ∂M
+        tr, G = certificate_trace(A_hat, r)
         g = np.empty_like(z)
         g[:-1] = 2 * dxi + delta * w * np.tensordot(lin.dA, G, axes=([1, 2], [0, 1])) / r
         g[-1] = 2 * w * r - delta * w * float(np.sum(G * A_hat)) / r**2
-        return -w * (1 - r**2) + float(dxi @ dxi) + delta * w * float(np.trace(W)), g
+        return -w * (1 - r**2) + float(dxi @ dxi) + delta * w * tr, g
 
     def solve(self, lin: Linearization, dxi0: np.ndarray | None = None, w: float | None = None,
               scaled_regularization: bool = False) -> StepResult:
@@ -196,7 +193,10 @@ class ReducedH2Step:
             if spectral_radius(after.A) >= cap:
                 return np.inf, np.zeros_like(z)
             mu, g = h2_squared_gradient(after)
-            tr, g_tr = _certificate_trace(after, cap) if weight else (0.0, 0.0)
+            if not weight:
+                return w * mu + z @ z, w * g + 2 * z
+            tr, G = certificate_trace(after.A, cap)
+            g_tr = np.tensordot(lin.dA, G, axes=([1, 2], [0, 1])) / cap
             return w * mu + z @ z + weight * tr, w * g + 2 * z + weight * g_tr
 
         x, fx, status, it = bfgs(f, x0, max_iter=self.max_iter, tol=1e-14, smooth=weight > 0)
@@ -210,14 +210,13 @@ class ReducedH2Step:
                           solved, it, time.perf_counter() - t0, spectral_radius(after.A), w * mu + float(x @ x))
 
 
-def _certificate_trace(lin: Linearization, cap: float) -> tuple[float, np.ndarray]:
-    """tr W_c, W_c = M W_c Mᵀ + I with M = Â/cap, and its gradient in Δξ (the adjoint V =
-    MᵀVM + I gives ∂ tr W_c/∂M = 2VMW_c, as in ReducedExpStep)."""
-    M = lin.A / cap
-    W = solve_discrete_lyapunov(M, np.eye(lin.n))
-    V = solve_discrete_lyapunov(M.T, np.eye(lin.n))
-    G = 2 * V @ M @ W
-    return float(np.trace(W)), np.tensordot(lin.dA, G, axes=([1, 2], [0, 1])) / cap
+def certificate_trace(A: np.ndarray, r: float) -> tuple[float, np.ndarray]:
+    """tr W, W = M W Mᵀ + I with M = A/r (the Lyapunov certificate of ρ(A) < r: tr W ≥ n,
+    → ∞ as ρ(A) → r), and G = ∂ tr W/∂M = 2VMW from the adjoint V = MᵀVM + I."""
+    M = A / r
+    W = solve_discrete_lyapunov(M, np.eye(len(A)))
+    V = solve_discrete_lyapunov(M.T, np.eye(len(A)))
+    return float(np.trace(W)), 2 * V @ M @ W
 
 
 def _after(lin: Linearization, dxi: np.ndarray) -> Linearization:

@@ -136,7 +136,7 @@ class MujocoSimulator:
             self.data.mocap_pos[g][2] = 0.0
         return np.zeros(2)
 
-    def _lower_or_raise(self, levels: np.ndarray, foot: int, target: float) -> bool:
+    def _move_ground_once_lifted(self, levels: np.ndarray, foot: int, target: float) -> bool:
         """Move ``foot``'s plane to ``target`` once that foot is off the ground (unloaded, and
         3 mm above both its plane and the target: a plane raised to just under a foot that has
         only begun to lift would scuff it), so the next touchdown meets it; False while not."""
@@ -178,7 +178,7 @@ class MujocoSimulator:
             x = np.concatenate([qe[nt:], qde[nt:]])
             if d.ncon:
                 max_pen = max(max_pen, float(-min(0.0, d.contact.dist.min())))
-            if moving is not None and self._lower_or_raise(levels, *moving):
+            if moving is not None and self._move_ground_once_lifted(levels, *moving):
                 moving = None
             stance_ground = levels[0 if sw.stance == "R" else 1]
             _, event = sw.scan(np.array([t]), self.normal_forces()[:, None], np.array([qe[nt - 1] - stance_ground]),
