@@ -81,6 +81,47 @@ def test_simulate_cli(cache, tmp_path):
     assert bad.exit_code == 2 and not (tmp_path / "b").exists()
 
 
+def test_simulate_on_stairs_and_footholds(cache, tmp_path):
+    """--ground-step / --ground-roughness: the CLI walks the rigid simulator's ground profile
+    (the same walk as RigidSimulator.run(ground=...) from the same seed), records it in
+    summary.json, and rejects out-of-range values and uneven compliant ground (exit 2, no
+    output)."""
+    from bipedctl.cli.simulate import make_simulator
+    from bipedctl.cli.study import Study
+
+    exp_dir = tmp_path / "exp"
+    assert runner.invoke(app, ["design", "exp", str(STUDY), "--out", str(exp_dir)]).exit_code == 0
+    ctrl = exp_dir / "controller.yaml"
+    base = ["simulate", str(STUDY), "--controller", str(ctrl), "--steps", "6", "--perturb", "0.001"]
+    res = runner.invoke(app, base + ["--ground-step", "0.0005", "--out", str(tmp_path / "up")])
+    assert res.exit_code == 0, res.output
+    s = json.loads((tmp_path / "up" / "summary.json").read_text())
+    assert s["ground"] == {"step": 0.0005, "roughness": 0.0} and s["controller"]["steps_completed"] == 6
+    st = Study.open(STUDY, ctrl)
+    orbit = st.orbit()
+    rng = np.random.default_rng(0)
+    x0 = orbit.x_star.copy()
+    x0[st.model.n:] += 0.001 * rng.normal(size=st.model.n)
+    sim = make_simulator(st, orbit, st.layout.xi0, "rigid", steps=6)
+    direct = sim.run(x0, 6, np.zeros((6, st.model.n)), ground=np.full(6, 0.0005))
+    walked = np.load(tmp_path / "up" / "trajectories.npz")["samples"]
+    np.testing.assert_allclose(walked, direct.samples, atol=1e-9)
+    flat = sim.run(x0, 6, np.zeros((6, st.model.n))).samples
+    assert np.abs(walked - flat).max() > 1e-4  # the stairs changed the walk
+    # footholds: two seeds draw two different profiles
+    res = runner.invoke(app, base + ["--ground-roughness", "0.001", "--trials", "2", "--max-fall-rate", "1",
+                                     "--out", str(tmp_path / "rough")])
+    assert res.exit_code == 0, res.output
+    a, b = json.loads((tmp_path / "rough" / "summary.json").read_text())["monte_carlo"]["controller"]["trials"]
+    assert a["mean_com_velocity_deviation"] != b["mean_com_velocity_deviation"]
+    for bad in (["--ground-step", "0.5"], ["--ground-roughness", "-0.001"],
+                ["--model", "compliant", "--ground-step", "0.002"]):
+        out = tmp_path / "bad"
+        res = runner.invoke(app, base + bad + ["--out", str(out)])
+        assert res.exit_code == 2 and not out.exists(), (bad, res.output)
+        assert "ground" in res.output and "Traceback" not in res.output
+
+
 def test_monte_carlo_runs_every_controller_on_the_same_seeds(cache, tmp_path):
     """--trials K --compare F: both controllers, the same K seeds; the same controller twice
     gives identical trials, and different seeds give different trials."""

@@ -8,6 +8,7 @@ from typing import Annotated
 
 import numpy as np
 import typer
+from pydantic import ValidationError
 from rich.progress import Progress
 
 from bipedctl.cli.analyze import StudyArg
@@ -16,6 +17,7 @@ from bipedctl.cli.study import Study
 from bipedctl.config.contact import CONTACT_SPECS, MujocoContactSpec
 from bipedctl.config.errors import ConfigError
 from bipedctl.config.loader import load_spec
+from bipedctl.config.robustness import Ground
 from bipedctl.gait import load_gait
 from bipedctl.model.legs import RobotScale
 from bipedctl.model.units import in_robot_units
@@ -52,6 +54,19 @@ def check_model(model: str, contact: Path | None) -> None:
             raise ConfigError("--model mujoco", "", str(exc)) from None
 
 
+def ground_of(model: str, step: float, roughness: float) -> Ground:
+    """The ground of ``--ground-step`` / ``--ground-roughness``: out-of-range values, or uneven
+    ground under the compliant model (whose contact has one floor), are bad input (exit 2)."""
+    try:
+        ground = Ground(step=step, roughness=roughness)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        raise ConfigError(f"--ground-{err['loc'][0]}", "", err["msg"]) from None
+    if not ground.flat and model == "compliant":
+        raise ConfigError("--ground-step", "", "uneven ground is a rigid or MuJoCo condition")
+    return ground
+
+
 def make_simulator(st: Study, orbit, xi, model: str = "rigid", contact=None, steps: int = 0,
                    torque_limit: float | None = None, robot=None, uneven_ground: bool = False):
     """A simulator of the study's closed loop; ``contact`` a spec object; ``robot`` (a model)
@@ -72,10 +87,11 @@ def make_simulator(st: Study, orbit, xi, model: str = "rigid", contact=None, ste
 
 
 def _setup(study: Path | None, controller: Path | None, model: str = "rigid", contact: Path | None = None,
-           steps: int = 0):
+           steps: int = 0, uneven_ground: bool = False):
     st = Study.open(study, controller)
     orbit = st.orbit_or_exit()
-    return st, orbit, make_simulator(st, orbit, st.layout.xi0, model, contact_spec(model, contact), steps)
+    return st, orbit, make_simulator(st, orbit, st.layout.xi0, model, contact_spec(model, contact), steps,
+                                     uneven_ground=uneven_ground)
 
 
 def _initial_state(st, orbit, perturb: float, rng) -> np.ndarray:
@@ -84,12 +100,20 @@ def _initial_state(st, orbit, perturb: float, rng) -> np.ndarray:
     return x0
 
 
-def _trial(args) -> dict:
-    study, controller, model, contact, steps, perturb, disturbance, seed = args
-    st, orbit, sim = _setup(study, controller, model, contact, steps)
-    rng = np.random.default_rng(seed)
+def _draws(st, orbit, perturb: float, disturbance: float, ground: Ground, steps: int, rng):
+    """A walk's random inputs, in the seed's order: the start, d[k], the touchdown heights
+    (as keyword arguments of the simulator's run: none on flat ground)."""
+    x0 = _initial_state(st, orbit, perturb, rng)
     d = disturbance * rng.normal(size=(steps, st.model.n))
-    r = sim.run(_initial_state(st, orbit, perturb, rng), steps, d)
+    heights = ground.heights(steps, rng)
+    return x0, d, {} if heights is None else {"ground": heights}
+
+
+def _trial(args) -> dict:
+    study, controller, model, contact, steps, perturb, disturbance, ground, seed = args
+    st, orbit, sim = _setup(study, controller, model, contact, steps, uneven_ground=not ground.flat)
+    x0, d, uneven = _draws(st, orbit, perturb, disturbance, ground, steps, np.random.default_rng(seed))
+    r = sim.run(x0, steps, d, **uneven)
     return {"seed": seed, "fell": r.fell, "reason": r.reason, "steps": r.steps,
             "max_com_velocity_deviation": float(r.com_velocity_deviation.max()),
             "mean_com_velocity_deviation": float(r.com_velocity_deviation.mean())}
@@ -106,6 +130,10 @@ def simulate(study: StudyArg = None,
                  help="Std of the initial velocity perturbation [rad/s] (default: 0.01 for the shipped "
                       "human, in the robot's own √(g/L)).")] = None,
              disturbance: Annotated[float, typer.Option(help="Std of d[k] on post-impact velocities.")] = 0.0,
+             ground_step: Annotated[float, typer.Option(
+                 help="Stairs [m]: every touchdown this much above the stance foot (rigid, mujoco).")] = 0.0,
+             ground_roughness: Annotated[float, typer.Option(
+                 help="Footholds [m]: the std of each touchdown's random height (rigid, mujoco).")] = 0.0,
              seed: int = 0,
              trials: Annotated[int, typer.Option(min=1, help="Monte Carlo seeds (parallel).")] = 1,
              max_fall_rate: Annotated[float, typer.Option(
@@ -114,25 +142,25 @@ def simulate(study: StudyArg = None,
     """Walk N steps from off the orbit; fall detection, per-stride distance and decay rate."""
     check_model(model, contact)
     spec = contact_spec(model, contact)  # validated before any work
-    st, orbit, sim = _setup(study, controller, model, contact, steps)
+    ground = ground_of(model, ground_step, ground_roughness)
+    st, orbit, sim = _setup(study, controller, model, contact, steps, uneven_ground=not ground.flat)
     if perturb is None:
         perturb = 0.01 / RobotScale.of(st.model.spec).exact_ratio("t")  # 0.01 for the human
-    rng = np.random.default_rng(seed)
-    x0 = _initial_state(st, orbit, perturb, rng)
-    d = disturbance * rng.normal(size=(steps, st.model.n))
+    x0, d, uneven = _draws(st, orbit, perturb, disturbance, ground, steps, np.random.default_rng(seed))
     runs = {"controller": (controller, sim)}
     if compare:
-        runs["compare"] = (compare, _setup(study, compare, model, contact, steps)[2])
+        runs["compare"] = (compare, _setup(study, compare, model, contact, steps, uneven_ground=not ground.flat)[2])
     used = in_robot_units(spec, st.model.spec).model_dump() if spec else None  # the values simulated
     report: dict = {"model": model, "contact": used, "steps": steps,
-                    "perturb": perturb, "disturbance": disturbance, "seed": seed}
+                    "perturb": perturb, "disturbance": disturbance, "seed": seed,
+                    "ground": ground.model_dump()}
     out.mkdir(parents=True, exist_ok=True)
     results = {}
     with Progress(console=console) as bar:  # one bar per controller, advanced per step
         for label, (path, s) in runs.items():
             task = bar.add_task(f"{label} ({model})", total=steps)
             r = s.run(x0, steps, d, keep_trajectories=True,
-                      progress=lambda k, task=task: bar.update(task, completed=k))
+                      progress=lambda k, task=task: bar.update(task, completed=k), **uneven)
             results[label] = r
             report[label] = {"file": str(path) if path else "study default"} | walk_summary(st.model, r)
     for label, r in results.items():
@@ -141,7 +169,8 @@ def simulate(study: StudyArg = None,
     if trials > 1:  # every controller under the same K seeds (initial state and disturbances)
         report["monte_carlo"] = {}
         for label, (path, _) in runs.items():
-            args = [((study, path, model, contact, steps, perturb, disturbance, seed + k),) for k in range(trials)]
+            args = [((study, path, model, contact, steps, perturb, disturbance, ground, seed + k),)
+                    for k in range(trials)]
             mc = parallel_map(_trial, args, workers=2)
             mcs = report["monte_carlo"][label] = {"trials": mc} | monte_carlo_summary(mc)
             console.print(f"Monte Carlo ({label}): fall rate {mcs['fall_rate']:.2f}, {mcs['mean_steps']:.1f} "

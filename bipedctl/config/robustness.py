@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, PositiveInt
@@ -18,6 +18,29 @@ class Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
+GroundStep = Annotated[float, Field(ge=-0.05, le=0.05)]  # [m] per touchdown
+GroundRoughness = Annotated[float, Field(ge=0, le=0.05)]  # [m], std of the foothold heights
+
+
+class Ground(Strict):
+    """Ground that is not flat (rigid or MuJoCo contact): every touchdown ``step`` higher than
+    its stance foot (stairs), and footholds at heights N(0, roughness²) each [m]."""
+
+    step: GroundStep = 0.0
+    roughness: GroundRoughness = 0.0
+
+    @property
+    def flat(self) -> bool:
+        return not (self.step or self.roughness)
+
+    def heights(self, steps: int, rng: np.random.Generator) -> np.ndarray | None:
+        """The touchdown heights of ``steps`` phases, each above its stance foot (None: flat)."""
+        if self.flat:
+            return None
+        footholds = self.roughness * rng.normal(size=steps + 1)
+        return self.step + np.diff(footholds)
+
+
 class Cell(Strict):
     """One condition: a simulator, its contact overrides and the uncertainty applied."""
 
@@ -27,17 +50,13 @@ class Cell(Strict):
     disturbance: float = Field(0.0, ge=0)  # std of d[k] on the post-impact velocities [rad/s]
     mass_error: float = Field(0.0, ge=0, lt=1)  # every link mass and inertia × U(1 − a, 1 + a), per trial
     torque_limit: float | Literal["gait"] | None = None  # saturation [N m]; "gait": the gait's limit
-    # ground that is not flat (rigid or MuJoCo): every touchdown ground_step higher than its stance foot
-    # (stairs), and footholds at heights N(0, ground_roughness²) each [m]
-    ground_step: float = Field(0.0, ge=-0.05, le=0.05)
-    ground_roughness: float = Field(0.0, ge=0, le=0.05)
+    # ground that is not flat (rigid or MuJoCo): see Ground
+    ground_step: GroundStep = 0.0
+    ground_roughness: GroundRoughness = 0.0
 
     def ground(self, steps: int, rng: np.random.Generator) -> np.ndarray | None:
         """The touchdown heights of ``steps`` phases, each above its stance foot (None: flat)."""
-        if not (self.ground_step or self.ground_roughness):
-            return None
-        footholds = self.ground_roughness * rng.normal(size=steps + 1)
-        return self.ground_step + np.diff(footholds)
+        return Ground(step=self.ground_step, roughness=self.ground_roughness).heights(steps, rng)
 
     def contact_spec(self) -> ContactSpec | MujocoContactSpec | None:
         kind = CONTACT_OF.get(self.model)
