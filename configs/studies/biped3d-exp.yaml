@@ -13,10 +13,15 @@ gait: ../gaits/biped3d-0.6.yaml
 controller: ../controllers/biped3d.yaml
 orbit: ../orbits/biped3d-0.6.npz
 exp: {w: 5.0, max_iter: 20, target_rho: 0.7}
-# H2: the paper's BMI iteration (8.012 → 5.318, −34%, ρ 0.554). BFGS gets further faster
-# (`method: bfgs, barrier: 1.0e-3, target_reduction: 0.57`: −57% at ρ 0.64 in 20 s; on the
-# hard cap 0.9: −53%), but the barrier design falls in all 20 cells of the robustness matrix
-# (every walk within 9 steps) and the hard-cap one in both cells tried, where this one walks
-# as the exp design does (rigid σ 1e-3 0.3, MuJoCo 4 ms 0.0; 10 trials): the trust region
-# keeps ξ near the exp design
-h2: {w: 0.1, max_iter: 8}
+# H2: Problem 2 with d[k] the ground's height at the two touchdowns of a stride and the whole
+# state as the output (the touchdown study's H2 stage, studies/biped3d-touchdown.yaml, on the
+# paper's law), by BFGS with ρ kept ≤ 0.65: 730.8 → 75.1 from the exp design. Soft ground sinks
+# the stance foot by millimetres, so every touchdown meets another height than the rigid
+# model's. The paper's own H2 problem (post-impact velocities to the COM velocity,
+# studies/biped3d-h2-paper.yaml: 8.012 → 4.696 at ρ 0.609 by the BMI) moves ξ to where the exp
+# design's MuJoCo walks fall. In the default matrix (results/robustness-biped3d, 10 trials)
+# this H2 design walks 12 of the 24 cells at fall rate 0, among them every compliant ground but
+# k = 1e6, where the exp design walks 4 and the paper-H2 design none.
+output: state
+disturbance_channels: ground_height
+h2: {method: bfgs, max_rho: 0.65, bfgs_iterations: 60}
