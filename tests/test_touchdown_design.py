@@ -1,11 +1,13 @@
-"""The shipped touchdown study (configs/studies/biped3d-touchdown.yaml) end to end on the 3D
-biped in reduced form: its H2 stage from the shipped exp design, with fewer BFGS iterations,
-lowers the H2 norm from the touchdown heights to the state and keeps ρ under its cap; the
-report's figures are the model's own (a Lyapunov solve, the eigenvalues)."""
+"""The H2 stage on the touchdown heights end to end on the 3D biped in reduced form, in the
+shipped touchdown study (configs/studies/biped3d-touchdown.yaml, the guarded law) and in the
+default study (the paper's law): from the study's shipped exp design, with fewer BFGS
+iterations, it lowers the H2 norm from the touchdown heights to the state and keeps ρ under
+its cap; the report's figures are the model's own (a Lyapunov solve, the eigenvalues)."""
 
 import json
 from pathlib import Path
 
+import pytest
 import yaml
 from specs import study_spec
 from typer.testing import CliRunner
@@ -17,14 +19,15 @@ from bipedctl.cli.study import Study
 RESULTS = Path(__file__).parents[1] / "results"
 
 
-def test_touchdown_h2_stage_from_the_shipped_exp_design(tmp_path, cache):
-    spec = study_spec("biped3d-touchdown")
+@pytest.mark.parametrize(("name", "start", "cap"), [("biped3d-touchdown", "biped3d-touchdown-exp", 0.35),
+                                                   ("biped3d-exp", "biped3d-exp", 0.65)])
+def test_touchdown_h2_stage_from_the_shipped_exp_design(tmp_path, cache, name, start, cap):
+    spec = study_spec(name)
     spec["h2"]["bfgs_iterations"] = 4
     study = tmp_path / "study.yaml"
     study.write_text(yaml.safe_dump(spec))
     out = tmp_path / "h2"
-    res = CliRunner().invoke(app, ["design", "h2", str(study), "--from", str(RESULTS / "biped3d-touchdown-exp"),
-                                   "--out", str(out)])
+    res = CliRunner().invoke(app, ["design", "h2", str(study), "--from", str(RESULTS / start), "--out", str(out)])
     assert res.exit_code in (0, 1), res.output  # 1: not converged within the 4 iterations
     rep = json.loads((out / "report.json").read_text())
     st = Study.open(study, out / "controller.yaml")
@@ -34,5 +37,5 @@ def test_touchdown_h2_stage_from_the_shipped_exp_design(tmp_path, cache):
     h2, rho = h2_norm(lin.A, lin.B, lin.C), spectral_radius(lin.A)
     assert abs(h2 - rep["final"]["h2_norm"]) <= 1e-6 * h2
     assert abs(rho - rep["final"]["spectral_radius"]) <= 1e-9
-    assert rho <= 0.35 + 1e-9
-    assert h2 < 0.8 * rep["initial"]["h2_norm"]  # 153.4 at the exp design
+    assert rho <= cap + 1e-9
+    assert h2 < 0.8 * rep["initial"]["h2_norm"]  # at the exp designs: 153.4 (touchdown), 730.8 (default)

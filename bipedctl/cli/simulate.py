@@ -63,7 +63,8 @@ def ground_of(model: str, step: float, roughness: float) -> Ground:
         err = exc.errors()[0]
         raise ConfigError(f"--ground-{err['loc'][0]}", "", err["msg"]) from None
     if not ground.flat and model == "compliant":
-        raise ConfigError("--ground-step", "", "uneven ground is a rigid or MuJoCo condition")
+        option = "--ground-step" if ground.step else "--ground-roughness"
+        raise ConfigError(option, "", "uneven ground is a rigid or MuJoCo condition")
     return ground
 
 

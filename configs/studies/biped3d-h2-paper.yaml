@@ -1,9 +1,10 @@
 # The default 3D study with the paper's H2 problem (Problem 2 as in Section VII): d[k] the
 # post-impact velocities, the COM velocity as the output, the BMI iteration of H2 steps
 # (32)-(36). From the default exp design (results/biped3d-exp): 8.012 → 4.696 (−41%) at
-# ρ 0.609, every step solved. That design falls in MuJoCo at 1 and 4 ms contact, where the exp
-# design walks, so the default study's H2 stage is the touchdown-height problem instead
-# (studies/biped3d-exp.yaml; the matrix side by side: results/robustness-biped3d).
+# ρ 0.609, every step solved. That design walks no cell of the robustness matrix at fall
+# rate 0 (10 trials; it falls in MuJoCo at 1 and 4 ms, where the exp design walks), so the
+# default study's H2 stage is the touchdown-height problem instead (studies/biped3d-exp.yaml,
+# 12 cells; the matrix side by side: results/robustness-biped3d).
 #   bipedctl design h2 configs/studies/biped3d-h2-paper.yaml --from results/biped3d-exp \
 #       --out results/biped3d-h2-regularized
 name: biped3d-h2-paper
