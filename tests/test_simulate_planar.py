@@ -81,17 +81,17 @@ def test_simulate_cli(cache, tmp_path):
     assert bad.exit_code == 2 and not (tmp_path / "b").exists()
 
 
-def test_simulate_on_stairs_and_footholds(cache, tmp_path):
+def test_simulate_on_stairs_and_footholds(study, designed, tmp_path):
     """--ground-step / --ground-roughness: the CLI walks the rigid simulator's ground profile
     (the same walk as RigidSimulator.run(ground=...) from the same seed), records it in
     summary.json, and rejects out-of-range values and uneven compliant ground (exit 2, no
     output)."""
     from bipedctl.cli.simulate import make_simulator
     from bipedctl.cli.study import Study
+    from bipedctl.control.layout import controller_yaml
 
-    exp_dir = tmp_path / "exp"
-    assert runner.invoke(app, ["design", "exp", str(STUDY), "--out", str(exp_dir)]).exit_code == 0
-    ctrl = exp_dir / "controller.yaml"
+    ctrl = tmp_path / "controller.yaml"
+    ctrl.write_text(controller_yaml(study.layout, designed[1].xi))
     base = ["simulate", str(STUDY), "--controller", str(ctrl), "--steps", "6", "--perturb", "0.001"]
     res = runner.invoke(app, base + ["--ground-step", "0.0005", "--out", str(tmp_path / "up")])
     assert res.exit_code == 0, res.output
