@@ -136,7 +136,9 @@ def robot_3d() -> dict:
     from bipedctl.cli.study import Study
     from bipedctl.config.loader import config_path
 
-    st = Study.open(config_path("studies", "biped3d-exp"))
+    # the paper's H2 problem (post-impact velocities to the COM velocity); the default study's
+    # own H2 stage is on the touchdown heights
+    st = Study.open(config_path("studies", "biped3d-h2-paper"))
     orbit = st.orbit()
     plant = st.plant(orbit)
     scale = st.layout.parameter_scale[plant.free]
@@ -146,7 +148,7 @@ def robot_3d() -> dict:
           f"BFGS {exp['bfgs']['to_0.65']}; "
           f"to 0.9 BMI {exp['bmi']['to_0.9']}, BFGS {exp['bfgs']['to_0.9']}; BFGS min ρ "
           f"{exp['bfgs_minimum']['rho']:.3f} in {exp['bfgs_minimum']['seconds']} s", flush=True)
-    shipped = Study.open(config_path("studies", "biped3d-exp"), Path("results/biped3d-exp/controller.yaml"))
+    shipped = Study.open(config_path("studies", "biped3d-h2-paper"), Path("results/biped3d-exp/controller.yaml"))
     h2 = h2_runs(plant, shipped.layout.xi0, scale)
     # the reduced steps (every one solved, the cap a barrier) up to 30 iterations: the paper's
     # −57% is reached, but that design falls in MuJoCo and on rigid ground (results/README.md)

@@ -2,7 +2,7 @@
 #   bipedctl batch configs/paper.yaml --out results/paper
 # (results/README.md puts its figures next to the paper's).
 workers: 2
-study: studies/biped3d-exp.yaml
+study: studies/biped3d-h2-paper.yaml  # the default study with the paper's H2 problem (its exp settings are the default's)
 runs:
   # Section VII-B: exponential stabilization with the paper's three trust-region weights
   - name: exp

@@ -141,9 +141,7 @@ def test_renamed_3d_robot_walks_the_same_orbit_and_design(tmp_path, rng):
     from bipedctl.gait.optimize import solve_gait, to_orbit
 
     original = Study.open(config_path("studies", "biped3d-exp"))
-    # the same plant: its balanced chart, which the design's path depends on, follows B and C
-    same = {"output": original.spec.output, "disturbance_channels": original.spec.disturbance_channels}
-    renamed = Study.open(_renamed_study(tmp_path, "biped3d", rng, same))
+    renamed = Study.open(_renamed_study(tmp_path, "biped3d", rng))
     spec_gait = load_gait(config_path("gaits", "biped3d-0.6"))
     orbits = [to_orbit(st.model, solve_gait(st.model, spec_gait)) for st in (original, renamed)]
     for s in ("R", "L"):
