@@ -19,10 +19,11 @@ from bipedctl.cli.study import Study
 RESULTS = Path(__file__).parents[1] / "results"
 
 
-@pytest.mark.parametrize(("name", "start", "cap"), [("biped3d-touchdown", "biped3d-touchdown-exp", 0.35),
-                                                   ("biped3d-exp", "biped3d-exp", 0.65)])
-def test_touchdown_h2_stage_from_the_shipped_exp_design(tmp_path, cache, name, start, cap):
+@pytest.mark.parametrize(("name", "start"), [("biped3d-touchdown", "biped3d-touchdown-exp"),
+                                           ("biped3d-exp", "biped3d-exp")])
+def test_touchdown_h2_stage_from_the_shipped_exp_design(tmp_path, cache, name, start):
     spec = study_spec(name)
+    cap = spec["h2"]["max_rho"]  # 0.35 (touchdown), 0.65 (default)
     spec["h2"]["bfgs_iterations"] = 4
     study = tmp_path / "study.yaml"
     study.write_text(yaml.safe_dump(spec))

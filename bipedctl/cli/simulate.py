@@ -144,13 +144,14 @@ def simulate(study: StudyArg = None,
     check_model(model, contact)
     spec = contact_spec(model, contact)  # validated before any work
     ground = ground_of(model, ground_step, ground_roughness)
-    st, orbit, sim = _setup(study, controller, model, contact, steps, uneven_ground=not ground.flat)
+    uneven = not ground.flat  # MuJoCo then builds a plane per foot
+    st, orbit, sim = _setup(study, controller, model, contact, steps, uneven_ground=uneven)
     if perturb is None:
         perturb = 0.01 / RobotScale.of(st.model.spec).exact_ratio("t")  # 0.01 for the human
-    x0, d, uneven = _draws(st, orbit, perturb, disturbance, ground, steps, np.random.default_rng(seed))
+    x0, d, heights = _draws(st, orbit, perturb, disturbance, ground, steps, np.random.default_rng(seed))
     runs = {"controller": (controller, sim)}
     if compare:
-        runs["compare"] = (compare, _setup(study, compare, model, contact, steps, uneven_ground=not ground.flat)[2])
+        runs["compare"] = (compare, _setup(study, compare, model, contact, steps, uneven_ground=uneven)[2])
     used = in_robot_units(spec, st.model.spec).model_dump() if spec else None  # the values simulated
     report: dict = {"model": model, "contact": used, "steps": steps,
                     "perturb": perturb, "disturbance": disturbance, "seed": seed,
@@ -161,7 +162,7 @@ def simulate(study: StudyArg = None,
         for label, (path, s) in runs.items():
             task = bar.add_task(f"{label} ({model})", total=steps)
             r = s.run(x0, steps, d, keep_trajectories=True,
-                      progress=lambda k, task=task: bar.update(task, completed=k), **uneven)
+                      progress=lambda k, task=task: bar.update(task, completed=k), **heights)
             results[label] = r
             report[label] = {"file": str(path) if path else "study default"} | walk_summary(st.model, r)
     for label, r in results.items():
