@@ -50,7 +50,7 @@ class Counted:
 
 
 def _solved(status: str) -> bool:
-    return status.startswith("Solve_Succeeded") or (status.startswith("BFGS") and "not zero" not in status)
+    return status.startswith("Solve_Succeeded") or (status.startswith("BFGS") and "not at a minimum" not in status)
 
 
 def family(n: int, p: int, seed: int) -> MatrixPlant:

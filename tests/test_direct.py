@@ -11,7 +11,9 @@ from bipedctl.bmi import h2_norm, spectral_radius
 from bipedctl.bmi.direct import (
     design_direct,
     exp_certificate,
+    gradient_jacobian,
     h2_squared_gradient,
+    newton_polish,
     radius_gradient,
     resolvent_gradient,
 )
@@ -45,6 +47,49 @@ def test_h2_gradient_matches_central_differences(seed):
     np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-8 * abs(j))
     frozen_b = Linearization(p(xi).A, p(xi).B, p(xi).C, p(xi).dA, 0 * p(xi).dB)
     assert np.abs(h2_squared_gradient(frozen_b)[1] - fd).max() > 1e-3 * np.abs(fd).max()
+
+
+def _ill_conditioned_quartic(seed: int):
+    """f = ½ xᵀHx + ¼ Σ x⁴ with curvatures 1 … 1e8 in a random basis (as the 3D exp step's
+    1 … 4.5e8), its exact gradient and Hessian."""
+    rng = np.random.default_rng(seed)
+    Q, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+    H = Q @ np.diag(np.logspace(0, 8, 6)) @ Q.T
+
+    def f(x):
+        return 0.5 * x @ H @ x + 0.25 * np.sum(x**4), H @ x + x**3
+
+    return f, lambda x: H + np.diag(3 * x**2)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_gradient_jacobian_is_the_hessian(seed):
+    f, hessian = _ill_conditioned_quartic(seed)
+    x = np.random.default_rng(seed + 10).normal(size=6)
+    np.testing.assert_allclose(gradient_jacobian(f, x), hessian(x), rtol=1e-6, atol=1e-6)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_newton_polish_reaches_the_minimum_where_the_gradient_test_cannot_tell(seed):
+    """From a point 1e-7 off the minimum along the stiffest direction ‖∇f‖ is ~10 (a gradient
+    test says "not solved") while f is within 1e-6 of its minimum; Newton's decrement tells
+    the two apart, and the polish lands on x = 0 with λ² at rounding level."""
+    f, hessian = _ill_conditioned_quartic(seed)
+    w, V = np.linalg.eigh(hessian(np.zeros(6)))
+    x0 = 1e-7 * V[:, -1] + 1e-3 * V[:, 0]
+    assert np.linalg.norm(f(x0)[1]) > 1.0
+    x, fx, decrement = newton_polish(f, x0)
+    assert np.abs(x).max() < 1e-8 and fx < 1e-12  # f at its minimum 0 to the tolerance
+    assert decrement / 2 <= 1e-12
+    assert f(x)[0] <= f(x0)[0]
+
+
+def test_newton_polish_refuses_a_saddle():
+    """No minimum where the Hessian is indefinite: the decrement is inf (not solved)."""
+    def f(x):
+        return x[0] ** 2 - x[1] ** 2, np.array([2 * x[0], -2 * x[1]])
+
+    assert newton_polish(f, np.array([1e-3, 1e-3]))[2] == np.inf
 
 
 class _TwoByTwo:
@@ -213,7 +258,7 @@ def test_reduced_h2_step_is_the_cholesky_step_with_an_exact_bound(seed):
     # the returned P is the Gramian: P − ÂPÂᵀ − B̂B̂ᵀ = 0
     A, B = lin.A_hat(red.dxi), lin.B_hat(red.dxi)
     assert np.abs(red.W - A @ red.W @ A.T - B @ B.T).max() < 1e-9 * np.abs(red.W).max()
-    assert solver.last_gradient <= 1e-6 * max(1.0, red.objective)
+    assert solver.last_decrement / 2 <= 1e-12 * max(1.0, red.objective)
 
 
 def test_reduced_h2_step_stops_short_of_the_stability_boundary():
@@ -243,7 +288,7 @@ def test_reduced_h2_step_with_the_barrier_is_solved_inside_the_cap(seed):
     step = solver.solve(lin)
     assert not wall.solver_success and wall.rho_hat == pytest.approx(0.9, abs=1e-6)
     assert step.solver_success, step.solver_status
-    assert solver.last_gradient <= 1e-4 * max(1.0, step.objective)
+    assert solver.last_decrement / 2 <= 1e-12 * max(1.0, step.objective)
     assert step.rho_hat < 0.9 - 1e-3
     assert step.objective < wall.objective
     A, B = lin.A_hat(step.dxi), lin.B_hat(step.dxi)
@@ -415,7 +460,7 @@ def test_reduced_exp_step_is_solved_and_carries_its_certificate(seed):
     solver = ReducedExpStep(w=5.0)
     step = solver.solve(lin)
     assert step.solver_success, step.solver_status
-    assert solver.last_gradient <= 1e-4 * max(1.0, abs(step.objective), 5.0)
+    assert solver.last_decrement / 2 <= 1e-12 * max(1.0, abs(step.objective))
     r = np.sqrt(1 - step.mu)
     A = lin.A_hat(step.dxi)
     assert r > step.rho_hat == pytest.approx(spectral_radius(A))

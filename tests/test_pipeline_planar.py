@@ -142,7 +142,7 @@ def test_reduced_exp_steps_through_the_cli(tmp_path):
     report = json.loads((tmp_path / "r" / "report.json").read_text())
     assert report["settings"]["step"] == "reduced" and report["final"]["spectral_radius"] < 1
     assert report["iterations"] and all(r["solver_status"].startswith("BFGS")
-                                        and "gradient not zero" not in r["solver_status"]
+                                        and "not at a minimum" not in r["solver_status"]
                                         for r in report["iterations"])
     res = runner.invoke(app, ["design", "exp", str(STUDY), "--step", "newton", "--out", str(tmp_path / "bad")])
     assert res.exit_code == 2 and "--step" in res.output and not (tmp_path / "bad").exists()

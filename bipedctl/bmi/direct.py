@@ -26,7 +26,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import eig, solve_discrete_lyapunov
+from scipy.linalg import cho_factor, cho_solve, eig, solve_discrete_lyapunov
 
 from bipedctl.bmi.iterate import Callback, DesignResult, Evaluation, IterationRecord, Plant
 from bipedctl.bmi.linear import Linearization, h2_norm, spectral_radius, stability_radius
@@ -141,6 +141,53 @@ def bfgs(f: Objective, x0: np.ndarray, *, max_iter: int, stop: Callable[[np.ndar
         if gain < tol * max(1.0, abs(fx)):
             return x, fx, "converged (no further decrease)", it
     return x, fx, "maximum iterations", max_iter
+
+
+def gradient_jacobian(f: Objective, x: np.ndarray, rel_step: float = 1e-6) -> np.ndarray:
+    """The Hessian of f at x by central differences of its exact gradient, symmetrized (a
+    coordinate whose trial leaves f's domain is differenced over a tenth of the step, up to
+    three times)."""
+    H = np.empty((len(x), len(x)))
+    for i in range(len(x)):
+        h = rel_step * max(1.0, abs(x[i]))
+        for _ in range(4):
+            e = np.zeros_like(x)
+            e[i] = h
+            (fp, gp), (fm, gm) = f(x + e), f(x - e)
+            if np.isfinite(fp) and np.isfinite(fm):
+                break
+            h *= 0.1
+        H[:, i] = (gp - gm) / (2 * h)
+    return 0.5 * (H + H.T)
+
+
+def newton_polish(f: Objective, x0: np.ndarray, *, rtol: float = 1e-12, max_iter: int = 6
+                  ) -> tuple[np.ndarray, float, float]:
+    """Newton steps on a smooth f from a BFGS end point x0, the Hessian by
+    :func:`gradient_jacobian`, with a backtracking (Armijo) search. Returns (x, f(x), λ²) with
+    λ² = ∇fᵀ H⁻¹ ∇f the Newton decrement at x (inf where H is not positive definite: no
+    minimum there). λ²/2 is the decrease a Newton step still promises, so x is a minimum to
+    working precision when λ²/2 ≤ rtol max(1, |f|), whatever the conditioning: BFGS ends
+    where no decrease is measurable, and where the curvature is large (3D exp step: 4.5e8)
+    the gradient there can stay at 6e-4 while λ² is 3e-11."""
+    x = np.asarray(x0, dtype=float).copy()
+    fx, gx = f(x)
+    for k in range(max_iter + 1):
+        try:
+            d = -cho_solve(cho_factor(gradient_jacobian(f, x)), gx)
+        except np.linalg.LinAlgError:
+            return x, fx, np.inf
+        decrement = float(-gx @ d)
+        if decrement / 2 <= rtol * max(1.0, abs(fx)) or k == max_iter:
+            break
+        for t in 0.5 ** np.arange(30):
+            ft, gt = f(x + t * d)
+            if np.isfinite(ft) and ft <= fx - 1e-4 * t * decrement:
+                x, fx, gx = x + t * d, ft, gt
+                break
+        else:
+            break  # no measurable decrease along the Newton direction
+    return x, fx, decrement
 
 
 def exp_certificate(A: np.ndarray, slack: float = 1e-3) -> tuple[float, np.ndarray]:

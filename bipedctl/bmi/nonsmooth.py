@@ -27,7 +27,7 @@ import time
 import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 
-from bipedctl.bmi.direct import bfgs, bfgs_update, h2_squared_gradient, radius_gradient, weak_wolfe
+from bipedctl.bmi.direct import bfgs, bfgs_update, h2_squared_gradient, newton_polish, radius_gradient, weak_wolfe
 from bipedctl.bmi.linear import Linearization, spectral_radius
 from bipedctl.bmi.steps import StepResult
 
@@ -79,7 +79,25 @@ class NonsmoothExpStep:
                           time.perf_counter() - t0, rho_hat, float(fx))
 
 
-class ReducedExpStep:
+class _PolishedStep:
+    """A reduced step's end: BFGS stops where no decrease is measurable; Newton steps on the
+    smooth step objective (:func:`newton_polish`) then finish it, and the step is solved when
+    the Newton decrement λ² = ∇fᵀH⁻¹∇f says the minimum is reached to working precision
+    (λ²/2 ≤ rtol max(1, |f|)). A gradient-norm test cannot say that where the curvature is
+    large: the 3D default's first exp step ends with ‖∇f‖ = 6e-4 at curvature 4.5e8 and λ² =
+    3e-11 (the Newton step moves Δξ by 2e-6)."""
+
+    rtol = 1e-12
+
+    def _polished(self, f, z: np.ndarray, fz: float) -> bool:
+        self.last_point, self.last_objective, self.last_decrement = z, fz, float("inf")
+        if np.isfinite(fz):
+            self.last_point, self.last_objective, self.last_decrement = newton_polish(f, z, rtol=self.rtol)
+        self.last_gradient = float(np.linalg.norm(f(self.last_point)[1]))
+        return bool(self.last_decrement / 2 <= self.rtol * max(1.0, abs(self.last_objective)))
+
+
+class ReducedExpStep(_PolishedStep):
     """Drop-in for :class:`ExpStepSolver` in :func:`design_exp`: the exponential step (25)-(28)
     on a smooth reduced form. For Δξ and r > ρ(Â(Δξ)) the Lyapunov solution
 
@@ -99,10 +117,8 @@ class ReducedExpStep:
     where Ipopt took 55–531 iterations and 0.6–7.2 s (the NLP's optimum is degenerate for its
     Cholesky factors, its W ill-conditioned: results/README.md)."""
 
-    def __init__(self, w: float = 0.1, regularization: float = 1e-5, max_iter: int = 3000,
-                 gtol: float = 1e-4) -> None:
-        self.w, self.regularization, self.max_iter, self.gtol = w, regularization, max_iter, gtol
-        self.last_gradient = float("nan")
+    def __init__(self, w: float = 0.1, regularization: float = 1e-5, max_iter: int = 3000) -> None:
+        self.w, self.regularization, self.max_iter = w, regularization, max_iter
 
     @staticmethod
     def objective(lin: Linearization, w: float, delta: float, z: np.ndarray) -> tuple[float, np.ndarray]:
@@ -133,19 +149,17 @@ class ReducedExpStep:
             return self.objective(lin, w, delta, z)
 
         z, fz, status, it = bfgs(f, np.append(x0, r0), max_iter=self.max_iter, tol=1e-14, smooth=True)
-        self.last_gradient = float(np.linalg.norm(f(z)[1]))
-        # relative to the objective's own scale, w (its µ term spans w): where the certificate
-        # is large, f is known to ~1e-9 and BFGS stops where no decrease is measurable
-        solved = bool(np.isfinite(fz) and self.last_gradient <= self.gtol * max(1.0, abs(fz), w))
+        solved = self._polished(f, z, fz)
+        z, fz = self.last_point, self.last_objective
         dxi, r = z[:-1], float(z[-1])
         rho_hat = spectral_radius(lin.A_hat(dxi))
         W = solve_discrete_lyapunov(lin.A_hat(dxi) / r, np.eye(lin.n))
         return StepResult(dxi, 1 - r**2, float(dxi @ dxi), W,
-                          f"BFGS {status}" + ("" if solved else " (gradient not zero)"), solved, it,
+                          f"BFGS {status}" + ("" if solved else " (not at a minimum)"), solved, it,
                           time.perf_counter() - t0, rho_hat, -w * (1 - rho_hat**2) + float(dxi @ dxi))
 
 
-class ReducedH2Step:
+class ReducedH2Step(_PolishedStep):
     """Drop-in for :class:`H2StepSolver` in :func:`design_h2`: the H2 step (32)-(36) on its
     reduced form. For a fixed Δξ with Â(Δξ) Schur stable the LMIs' best bound is attained at
     the Lyapunov solution P = ÂPÂᵀ + B̂B̂ᵀ, with µ = tr(CPCᵀ) = ‖T(Â, B̂, C)‖²_H2, so the
@@ -156,22 +170,18 @@ class ReducedH2Step:
     a smooth function of Δξ alone (exact gradient by the Lyapunov adjoint), minimized by
     BFGS with the weak-Wolfe search (an unstable trial is "too far"). µ is the true H2² of
     the linearized model, not a bound that Ipopt may leave loose at its iteration cap, and
-    the step is solved when the gradient vanishes (issue: every H2 step of the 3D studies
-    ended at Ipopt's cap).
+    the step is solved at its minimum (:class:`_PolishedStep`; issue: every H2 step of the 3D
+    studies ended at Ipopt's cap).
 
     The margin ρ(Â) < cap is a barrier, not a wall: ``barrier`` · µ⁰ tr W_c / n is added, W_c =
     M W_c Mᵀ + I the certificate of M = Â/cap (tr W_c ≥ n, → ∞ as ρ(Â) → cap; µ⁰ the start's
     H2²). Where H2 keeps falling up to the cap (a mode C barely sees, or max_rho binding) the
     walled step ended on the cap with a nonzero gradient, "not solved"; with the barrier its
-    minimum is inside, smooth, and BFGS reaches a zero gradient. The reported µ and objective
-    are the true H2² and w µ + ‖Δξ‖². BFGS ends where no decrease is measurable; on the
-    families of bench/bench_direct.py (n = 17 and 27) the gradient there is 3e-7–7e-5 of |f|,
-    so "solved" is ‖∇f‖ ≤ gtol max(1, |f|) with ReducedExpStep's gtol, 1e-4."""
+    minimum is inside, smooth, and the step reaches it. The reported µ and objective are the
+    true H2² and w µ + ‖Δξ‖²."""
 
-    def __init__(self, w: float = 0.1, max_iter: int = 3000, gtol: float = 1e-4, max_rho: float = 1.0,
-                 barrier: float = 1e-5) -> None:
-        self.w, self.max_iter, self.gtol, self.max_rho, self.barrier = w, max_iter, gtol, max_rho, barrier
-        self.last_gradient = float("nan")
+    def __init__(self, w: float = 0.1, max_iter: int = 3000, max_rho: float = 1.0, barrier: float = 1e-5) -> None:
+        self.w, self.max_iter, self.max_rho, self.barrier = w, max_iter, max_rho, barrier
 
     def solve(self, lin: Linearization, dxi0: np.ndarray | None = None, w: float | None = None) -> StepResult:
         w = self.w if w is None else w
@@ -200,13 +210,12 @@ class ReducedH2Step:
             return w * mu + z @ z + weight * tr, w * g + 2 * z + weight * g_tr
 
         x, fx, status, it = bfgs(f, x0, max_iter=self.max_iter, tol=1e-14, smooth=weight > 0)
-        grad = f(x)[1]
-        self.last_gradient = float(np.linalg.norm(grad))
-        solved = bool(self.last_gradient <= self.gtol * max(1.0, abs(fx)))
+        solved = self._polished(f, x, fx)
+        x, fx = self.last_point, self.last_objective
         after = _after(lin, x)
         P = solve_discrete_lyapunov(after.A, after.B @ after.B.T)
         mu = float(np.trace(after.C @ P @ after.C.T))
-        return StepResult(x, mu, float(x @ x), P, f"BFGS {status}" + ("" if solved else " (gradient not zero)"),
+        return StepResult(x, mu, float(x @ x), P, f"BFGS {status}" + ("" if solved else " (not at a minimum)"),
                           solved, it, time.perf_counter() - t0, spectral_radius(after.A), w * mu + float(x @ x))
 
 
