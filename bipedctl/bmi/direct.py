@@ -29,7 +29,7 @@ import numpy as np
 from scipy.linalg import cho_factor, cho_solve, eig, solve_discrete_lyapunov
 
 from bipedctl.bmi.iterate import Callback, DesignResult, Evaluation, IterationRecord, Plant
-from bipedctl.bmi.linear import Linearization, h2_norm, spectral_radius, stability_radius
+from bipedctl.bmi.linear import Linearization, spectral_radius, stability_radius
 
 
 def modulus_gradients(A: np.ndarray, dA: np.ndarray, top: int | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -53,7 +53,9 @@ def radius_gradient(A: np.ndarray, dA: np.ndarray) -> tuple[float, np.ndarray]:
 
 
 def h2_squared_gradient(lin: Linearization) -> tuple[float, np.ndarray]:
-    """‖T_dc‖²_H2 = tr(C P Cᵀ) and its gradient (inf and zeros when A is not Schur stable)."""
+    """‖T_dc‖²_H2 = tr(C P Cᵀ) and its gradient (inf and zeros when A is not Schur stable),
+    under the model's disturbance model (:meth:`Linearization.h2_system`)."""
+    lin = lin.h2_system()
     A, B, C = lin.A, lin.B, lin.C
     if spectral_radius(A) >= 1.0:
         return float("inf"), np.zeros(lin.p)
@@ -319,8 +321,9 @@ def design_direct(plant: Plant, xi0: np.ndarray, kind: str, *, max_iter: int = 2
     else:
         converged = (final.h2_norm < initial.h2_norm if target_h2 is None else final.h2_norm <= target_h2) \
             and final.spectral_radius < cap
-        P = solve_discrete_lyapunov(lin.A, lin.B @ lin.B.T)
-        cert = {"h2_bound_mu": float(np.trace(lin.C @ P @ lin.C.T)), "h2_squared": h2_norm(lin.A, lin.B, lin.C) ** 2,
+        shaped = lin.h2_system()
+        P = solve_discrete_lyapunov(shaped.A, shaped.B @ shaped.B.T)
+        cert = {"h2_bound_mu": float(np.trace(shaped.C @ P @ shaped.C.T)), "h2_squared": lin.h2_norm() ** 2,
                 "rho_cap": cap}
     cert |= {"plant_evaluations": evals.evaluations, "bfgs_status": status,
              "seconds": time.perf_counter() - t_start}

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Protocol
 
 import numpy as np
 
-from bipedctl.bmi.linear import Linearization, dominant_eigenvalues, h2_norm, spectral_radius
+from bipedctl.bmi.linear import Linearization, dominant_eigenvalues, spectral_radius
 from bipedctl.bmi.steps import ExpStepSolver, H2StepSolver, StepResult
 from bipedctl.bmi.theory import lemma1_certificate
 
@@ -34,7 +34,7 @@ class Evaluation:
             return cls(float("inf"), [], float("inf"))
         ev = dominant_eigenvalues(lin.A, k=6)
         return cls(spectral_radius(lin.A), [[float(e.real), float(e.imag)] for e in ev],
-                   h2_norm(lin.A, lin.B, lin.C))
+                   lin.h2_norm())
 
 
 @dataclass(frozen=True)
@@ -120,7 +120,7 @@ def _accept(records: list[IterationRecord], trial: _Trial, t0: float,
 def _scaled(lin: Linearization, scale: np.ndarray) -> Linearization:
     """The same model in the BMI's units Δz = Δξ / scale (scale > 0 per free parameter):
     gains of very different sizes (e.g. position and velocity gains) get comparable steps."""
-    return Linearization(lin.A, lin.B, lin.C, lin.dA * scale[:, None, None], lin.dB * scale[:, None, None])
+    return replace(lin, dA=lin.dA * scale[:, None, None], dB=lin.dB * scale[:, None, None])
 
 
 def _backtrack(plant: Plant, xi: np.ndarray, dxi: np.ndarray,
@@ -292,11 +292,11 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
             reason = _collapsed(w_now, w)
             status = "converged" if records else "not_converged"
             break
-        if target_h2 is not None and h2_norm(lin.A, lin.B, lin.C) <= target_h2:
+        if target_h2 is not None and lin.h2_norm() <= target_h2:
             status, reason = "converged", "H2 target met"
             break
         t0 = time.perf_counter()
-        h_before = h2_norm(lin.A, lin.B, lin.C)
+        h_before = lin.h2_norm()
         scaled = _scaled(lin, d)
 
         def usable(step: StepResult, _wk: float) -> str | None:
@@ -307,7 +307,7 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
         rho_cap = max(max_rho, initial.spectral_radius)
 
         def better(ln: Linearization, hb=h_before, cap=rho_cap) -> bool:
-            return spectral_radius(ln.A) < cap and h2_norm(ln.A, ln.B, ln.C) < hb
+            return spectral_radius(ln.A) < cap and ln.h2_norm() < hb
 
         trial = _trust_step(lambda wk, ln=scaled: solver_for(ln).solve(ln, w=wk), usable, plant, xi, d,
                             better, w_now, certify)
@@ -324,7 +324,7 @@ def design_h2(plant: Plant, xi0: np.ndarray, *, w: float = 0.1, max_iter: int = 
         if h_before - rec.h2_norm < rel_tol * h_before:
             status, reason = "converged", "H2 norm stagnated"
             break
-    if target_h2 is not None and h2_norm(lin.A, lin.B, lin.C) > target_h2:
+    if target_h2 is not None and lin.h2_norm() > target_h2:
         status = "not_converged"
         reason = f"H2 target {target_h2} not met ({reason})"
     return DesignResult("h2", status, reason, initial, Evaluation.of(lin), xi, records, "h2")

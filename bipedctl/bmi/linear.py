@@ -19,6 +19,38 @@ class Linearization:
     C: np.ndarray
     dA: np.ndarray  # (p, n, n)
     dB: np.ndarray  # (p, n, nd)
+    # d[k] = e[k] + s[k] v: white e of unit covariance and, with weight β > 0, a persistent
+    # part along the channels' common direction v = 1/√nd, s[k] = a s[k−1] + β√(1 − a²) ε[k]
+    # (unit-variance ε; stationary standard deviation β, stride-to-stride correlation a)
+    persistent_weight: float = 0.0  # β
+    persistent_correlation: float = 0.0  # a
+
+    def h2_system(self) -> Linearization:
+        """The system whose H2 norm is this model's: itself for white d, else the model with
+        the persistent part's shaping filter appended as one more state ς = s[k−1],
+
+            [x; ς]⁺ = [[A, aBv], [0, a]] [x; ς] + [[B, cBv], [0, c]] [e; ε],  c = β√(1 − a²),
+
+        so that ‖·‖²_H2 = E‖C x‖² under the disturbance model (its sensitivities follow from
+        ∂A/∂ξ_k, ∂B/∂ξ_k)."""
+        if not self.persistent_weight:
+            return self
+        a, c = self.persistent_correlation, self.persistent_weight * np.sqrt(1 - self.persistent_correlation**2)
+        n, m = self.B.shape
+        v = np.full((m, 1), 1 / np.sqrt(m))
+        Bv, dBv = self.B @ v, self.dB @ v
+        A = np.block([[self.A, a * Bv], [np.zeros((1, n)), np.full((1, 1), a)]])
+        B = np.block([[self.B, c * Bv], [np.zeros((1, m)), np.full((1, 1), c)]])
+        dA = np.zeros((self.p, n + 1, n + 1))
+        dA[:, :n, :n], dA[:, :n, n:] = self.dA, a * dBv
+        dB = np.zeros((self.p, n + 1, m + 1))
+        dB[:, :n, :m], dB[:, :n, m:] = self.dB, c * dBv
+        return Linearization(A, B, np.hstack([self.C, np.zeros((self.C.shape[0], 1))]), dA, dB)
+
+    def h2_norm(self) -> float:
+        """‖T_dc‖_H2 under the disturbance model (:meth:`h2_system`)."""
+        s = self.h2_system()
+        return h2_norm(s.A, s.B, s.C)
 
     @property
     def n(self) -> int:

@@ -23,6 +23,7 @@
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
@@ -212,7 +213,7 @@ class ReducedH2Step(_PolishedStep):
         x, fx, status, it = bfgs(f, x0, max_iter=self.max_iter, tol=1e-14, smooth=weight > 0)
         solved = self._polished(f, x, fx)
         x, fx = self.last_point, self.last_objective
-        after = _after(lin, x)
+        after = _after(lin, x).h2_system()
         P = solve_discrete_lyapunov(after.A, after.B @ after.B.T)
         mu = float(np.trace(after.C @ P @ after.C.T))
         return StepResult(x, mu, float(x @ x), P, f"BFGS {status}" + ("" if solved else " (not at a minimum)"),
@@ -229,5 +230,6 @@ def certificate_trace(A: np.ndarray, r: float) -> tuple[float, np.ndarray]:
 
 
 def _after(lin: Linearization, dxi: np.ndarray) -> Linearization:
-    """The linearized model after the step: Â, B̂ with the same sensitivities and C."""
-    return Linearization(lin.A_hat(dxi), lin.B_hat(dxi), lin.C, lin.dA, lin.dB)
+    """The linearized model after the step: Â, B̂ with the same sensitivities, C and
+    disturbance model."""
+    return replace(lin, A=lin.A_hat(dxi), B=lin.B_hat(dxi))

@@ -92,8 +92,10 @@ class Study:
         """The return map's linearizations with the study's H2 output (one per orbit)."""
         if getattr(self, "_plant", (None, None))[0] is not orbit:
             margins = self.spec.output == "contact_margins"
+            slow = self.spec.persistent_disturbance
             plant = PoincarePlant(self.model, orbit, self.layout, output="state" if margins else self.spec.output,
-                                  disturbances=self.spec.disturbance_channels)
+                                  disturbances=self.spec.disturbance_channels,
+                                  persistent=(slow.weight, slow.correlation) if slow else (0.0, 0.0))
             if margins:  # the rows at the study's starting ξ (see margin_output)
                 from bipedctl.gait import load_gait
                 from bipedctl.poincare.margins import margin_output

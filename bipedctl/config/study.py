@@ -106,6 +106,19 @@ class DesignModel(Strict):
     newton: PositiveInt = 6
 
 
+class PersistentDisturbance(Strict):
+    """A persistent part of Problem 2's d[k] besides the white one: s[k] v along the channels'
+    common direction v (every channel alike: for ``ground_height``, stairs or a slope; soft
+    ground, where each touchdown meets ground the stance foot has sunk into), an AR(1)
+    sequence of standard deviation ``weight`` (the white part's is 1) and stride-to-stride
+    correlation ``correlation``. The H2 norm is then E‖c‖² under both (bmi.linear
+    Linearization.h2_system): white d weighs every frequency alike, this part the lowest,
+    where the walk's shift on such ground is decided (the DC gain (I − A)⁻¹Bv)."""
+
+    weight: PositiveFloat
+    correlation: float = Field(0.99, ge=0, lt=1)
+
+
 class StudySpec(Strict):
     name: str
     robot: str
@@ -122,6 +135,7 @@ class StudySpec(Strict):
     # within-step contact margins' relative use (friction cone and normal force along both
     # stance phases, bipedctl/poincare/margins.py: margin_output)
     output: Literal["com_velocity", "state", "contact_margins"] = "com_velocity"
+    persistent_disturbance: PersistentDisturbance | None = None  # white d[k] alone when absent
     orbit: str | None = Field(None, description="shipped orbit file (used when its hashes match)")
     design_models: list[DesignModel] = []  # contact models designed for besides the rigid one
 
@@ -137,6 +151,13 @@ class StudySpec(Strict):
             errs.append(("h2.across_models", "needs design_models (the contact models to stack)"))
         if self.h2.across_models and self.h2.matched_channels:
             errs.append(("h2.across_models", "either stack the models or match their mismatch, not both"))
+        if self.persistent_disturbance is not None:
+            if self.h2.method == "bmi" and self.h2.step == "cholesky":
+                errs.append(("persistent_disturbance", "the Cholesky H2 step assumes white d[k]: "
+                             "use h2.method: bfgs or h2.step: reduced"))
+            if self.h2.across_models or self.h2.matched_channels:
+                errs.append(("persistent_disturbance", "not with h2.across_models or h2.matched_channels "
+                             "(their stacked models' d[k] is white)"))
         for i, m in enumerate(self.design_models):
             if m.name in names:
                 errs.append((f"design_models[{i}].name", f"duplicate model name {m.name!r}"))

@@ -410,6 +410,8 @@ class PoincarePlant:
     # "ground_height" (the ground's height at the two touchdowns against the stance foot's:
     # d = (δ_start, δ_mid) [m], the R→L touchdown that starts the stride and the L→R one)
     disturbances: str = "velocities"
+    # (β, a) of the persistent part of d[k] (bmi.linear.Linearization; β = 0: white d alone)
+    persistent: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         m = self.model
@@ -591,5 +593,5 @@ class PoincarePlant:
             self._balance = matrix_balance(A, permute=False, separate=True)[1][0]
         d = self._balance
         Ui, Uo = U * d[None, :], U / d[None, :]  # x = U D s, s = D⁻¹ Uᵀ x
-        return Linearization(Uo.T @ DP @ Ui, Uo.T @ B, self.C_full @ Ui,
-                             Uo.T @ dDP @ Ui, Uo.T @ dB)
+        return Linearization(Uo.T @ DP @ Ui, Uo.T @ B, self.C_full @ Ui, Uo.T @ dDP @ Ui, Uo.T @ dB,
+                             *self.persistent)
