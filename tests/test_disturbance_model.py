@@ -92,3 +92,17 @@ def test_bad_persistent_disturbance_is_a_config_error(tmp_path, bad, where):
     assert res.exit_code == 2, res.output
     assert where in res.output and "Traceback" not in res.output
     assert not out.exists()
+
+
+def test_reduced_h2_step_on_the_shaped_model():
+    """The reduced H2 step minimizes the shaped H2² (its µ is the shaped model's Lyapunov
+    H2², its P the shaped system's Gramian) and ends at its minimum."""
+    from bipedctl.bmi.nonsmooth import ReducedH2Step
+
+    _, shaped = _model(5, 2.0, 0.95, n=8, p=12)
+    lin = shaped(np.zeros(12))
+    step = ReducedH2Step(w=0.1).solve(lin)
+    after = replace(lin, A=lin.A_hat(step.dxi), B=lin.B_hat(step.dxi))
+    assert step.solver_success, step.solver_status
+    assert step.mu == pytest.approx(after.h2_norm() ** 2, rel=1e-9)
+    assert step.W.shape == (9, 9) and step.mu < lin.h2_norm() ** 2
