@@ -3,6 +3,7 @@ figures and writes results/bench_direct.json.
 
     python bench/bench_direct.py            # matrix families and the 3D default plant (≈ 10 min)
     python bench/bench_direct.py --quick    # matrix families only
+    python bench/bench_direct.py --reduced  # the BMI with reduced steps alone → bench_direct_reduced.json
 
 Matrix families are built here (not with MatrixPlant.random): ρ(A0) = 1.7, A_k ~ N(0, 0.1²)
 dense, a quadratic term 0.02 ξ_k² Q_k, start ξ⁰ = 0. For each method: seconds and plant
@@ -62,9 +63,13 @@ def family(n: int, p: int, seed: int) -> MatrixPlant:
                        qA=0.02 * rng.normal(size=(p, n, n)))
 
 
-def exp_runs(plant, xi0, scale=None, bmi_w: float = 5.0, min_iter: int = 1000, bfgs_iter: int = 2000) -> dict:
+EXP_METHODS, H2_METHODS = ("bmi", "bmi_reduced", "bfgs"), ("bmi", "bmi_reduced", "bfgs", "bfgs_barrier")
+
+
+def exp_runs(plant, xi0, scale=None, bmi_w: float = 5.0, min_iter: int = 1000, bfgs_iter: int = 2000,
+             methods=EXP_METHODS) -> dict:
     out = {}
-    for name in ("bmi", "bmi_reduced", "bfgs"):
+    for name in methods:
         c = Counted(plant)
         t0 = time.perf_counter()
         if name.startswith("bmi"):
@@ -79,6 +84,8 @@ def exp_runs(plant, xi0, scale=None, bmi_w: float = 5.0, min_iter: int = 1000, b
         if name.startswith("bmi"):  # the slowest step, and the steps not solved (Ipopt's cap, or a gradient)
             out[name] |= {"slowest_step": round(max(steps, default=0.0), 3),
                           "unsolved_steps": sum(not _solved(r.solver_status) for r in res.iterations)}
+    if "bfgs" not in methods:
+        return out
     c = Counted(plant)
     t0 = time.perf_counter()
     res, cert = design_direct(c, xi0, "exp", max_iter=min_iter, scale=scale)
@@ -87,11 +94,11 @@ def exp_runs(plant, xi0, scale=None, bmi_w: float = 5.0, min_iter: int = 1000, b
     return out
 
 
-def h2_runs(plant, xi_stable, scale=None, bmi_iter: int = 8, bfgs_iter: int = 300) -> dict:
+def h2_runs(plant, xi_stable, scale=None, bmi_iter: int = 8, bfgs_iter: int = 300, methods=H2_METHODS) -> dict:
     lin = plant(xi_stable)
     h0 = h2_norm(lin.A, lin.B, lin.C)
     out = {"start_h2": h0, "start_rho": spectral_radius(lin.A)}
-    for name in ("bmi", "bmi_reduced", "bfgs", "bfgs_barrier"):  # barrier: h2.barrier = 1e-3 (on ρ < 0.9)
+    for name in methods:  # barrier: h2.barrier = 1e-3 (on ρ < 0.9)
         c = Counted(plant)
         t0 = time.perf_counter()
         if name.startswith("bmi"):
@@ -173,7 +180,40 @@ def robot_3d() -> dict:
     return {"exp": exp, "h2": h2}
 
 
+def reduced_only() -> dict:
+    """The BMI iteration with the reduced steps alone (bmi/nonsmooth.py, each ending with
+    Newton's decrement test), on the same families and the 3D default plant: minutes, where
+    the Cholesky H2 steps at n = 27 take half an hour."""
+    from bipedctl.cli.study import Study
+    from bipedctl.config.loader import config_path
+
+    rows = []
+    for n, p, k in ((8, 20, 5), (17, 78, 3), (27, 275, 1)):
+        for seed in range(k):
+            plant = family(n, p, seed)
+            stable = design_direct(plant, np.zeros(p), "exp", target_rho=0.85, max_iter=2000)[0].xi
+            row = {"n": n, "p": p, "seed": seed,
+                   "exp": exp_runs(plant, np.zeros(p), methods=("bmi_reduced",))["bmi_reduced"],
+                   "h2": h2_runs(plant, stable, methods=("bmi_reduced",))}
+            rows.append(row)
+            print(f"n {n:2d} p {p:3d} #{seed}: exp {row['exp']}; H2 {row['h2']}", flush=True)
+    st = Study.open(config_path("studies", "biped3d-h2-paper"))
+    plant = st.plant(st.orbit())
+    scale = st.layout.parameter_scale[plant.free]
+    shipped = Study.open(config_path("studies", "biped3d-h2-paper"), Path("results/biped3d-exp/controller.yaml"))
+    robot = {"exp": exp_runs(plant, st.layout.xi0, scale, methods=("bmi_reduced",))["bmi_reduced"],
+             "h2": h2_runs(plant, shipped.layout.xi0, scale, methods=("bmi_reduced",)),
+             "h2_30": h2_runs(plant, shipped.layout.xi0, scale, bmi_iter=30, methods=("bmi_reduced",))}
+    print(f"3D: exp {robot['exp']}; H2 {robot['h2']}; H2, 30 iterations {robot['h2_30']}", flush=True)
+    return {"matrices": rows, "biped3d": robot}
+
+
 def main() -> None:
+    if "--reduced" in sys.argv:
+        out = Path("results/bench_direct_reduced.json")
+        out.write_text(json.dumps(reduced_only(), indent=2) + "\n")
+        print(f"wrote {out}")
+        return
     quick = "--quick" in sys.argv
     out = Path("results/bench_direct.json")
     res = {"matrices": matrices()}

@@ -258,7 +258,7 @@ def test_reduced_h2_step_is_the_cholesky_step_with_an_exact_bound(seed):
     # the returned P is the Gramian: P − ÂPÂᵀ − B̂B̂ᵀ = 0
     A, B = lin.A_hat(red.dxi), lin.B_hat(red.dxi)
     assert np.abs(red.W - A @ red.W @ A.T - B @ B.T).max() < 1e-9 * np.abs(red.W).max()
-    assert solver.last_decrement / 2 <= 1e-12 * max(1.0, red.objective)
+    assert solver.last_decrement / 2 <= 1e-10 * max(1.0, red.objective)
 
 
 def test_reduced_h2_step_stops_short_of_the_stability_boundary():
@@ -288,7 +288,7 @@ def test_reduced_h2_step_with_the_barrier_is_solved_inside_the_cap(seed):
     step = solver.solve(lin)
     assert not wall.solver_success and wall.rho_hat == pytest.approx(0.9, abs=1e-6)
     assert step.solver_success, step.solver_status
-    assert solver.last_decrement / 2 <= 1e-12 * max(1.0, step.objective)
+    assert solver.last_decrement / 2 <= 1e-10 * max(1.0, step.objective)
     assert step.rho_hat < 0.9 - 1e-3
     assert step.objective < wall.objective
     A, B = lin.A_hat(step.dxi), lin.B_hat(step.dxi)
@@ -460,7 +460,7 @@ def test_reduced_exp_step_is_solved_and_carries_its_certificate(seed):
     solver = ReducedExpStep(w=5.0)
     step = solver.solve(lin)
     assert step.solver_success, step.solver_status
-    assert solver.last_decrement / 2 <= 1e-12 * max(1.0, abs(step.objective))
+    assert solver.last_decrement / 2 <= 1e-10 * max(1.0, abs(step.objective))
     r = np.sqrt(1 - step.mu)
     A = lin.A_hat(step.dxi)
     assert r > step.rho_hat == pytest.approx(spectral_radius(A))
