@@ -86,7 +86,7 @@ class _PolishedStep:
     the Newton decrement λ² = ∇fᵀH⁻¹∇f says the minimum is reached to working precision
     (λ²/2 ≤ rtol max(1, |f|)). A gradient-norm test cannot say that where the curvature is
     large: the 3D default's first exp step ends with ‖∇f‖ = 6e-4 at curvature 4.5e8 and λ² =
-    3e-11 (the Newton step moves Δξ by 2e-6). rtol is ten times the rounding of f itself: on
+    3e-11 (a Newton step would move Δξ by 4e-6). rtol is ten times the rounding of f itself: on
     the 3D H2 steps the Lyapunov solves give µ to 1e-11 of |µ| (its spread under 1e-13
     perturbations of Δξ), and a smaller promised decrease cannot be measured."""
 
