@@ -378,6 +378,33 @@ def test_the_papers_w_converges_when_the_trust_region_may_grow():
             assert abs(np.sqrt(1 - r.mu) - r.rho_hat) < 5e-2  # Lemma 1, up to the δ·trace W bias
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_lemma1_certificate_is_checked_where_it_is_well_conditioned(seed):
+    """A non-normal Â (eigenvector condition ~1e4, as the 3D steps' 400–5000) at the gap
+    1e-7: W has trace ~1e11, and γ²W − ÂWÂᵀ formed from it loses digits (on the 3D default
+    its least eigenvalue came out −245); in the eigenvector chart the same inequality reads
+    γ²W_D − DW_DDᵀ = γ²I, checked to 1e-7, with W ⪰ I."""
+    from scipy.linalg import solve_discrete_lyapunov
+
+    from bipedctl.bmi.theory import lemma1_certificate
+
+    rng = np.random.default_rng(seed)
+    n = 17
+    U, _, Vt = np.linalg.svd(rng.normal(size=(n, n)))
+    T = U @ np.diag(np.logspace(0, -4, n)) @ Vt
+    D = np.diag(rng.uniform(0.05, 0.3, size=n))
+    D[:2, :2] = 0.42 * np.array([[np.cos(0.9), -np.sin(0.9)], [np.sin(0.9), np.cos(0.9)]])
+    A = T @ D @ np.linalg.inv(T)
+    c = lemma1_certificate(A)
+    gamma2 = 1 - c["mu"]
+    assert c["gap"] == pytest.approx(0.42e-7, rel=1e-6)
+    assert c["certificate_min_eig"] == pytest.approx(gamma2, rel=1e-7)
+    assert c["w_min_eig_minus_1"] >= -1e-12 and c["chart_residual"] < 1e-13
+    W = solve_discrete_lyapunov(A / np.sqrt(gamma2), np.eye(n))  # the original chart
+    direct = np.linalg.eigvalsh(gamma2 * W - A @ W @ A.T).min()
+    assert abs(direct - gamma2) > 100 * abs(c["certificate_min_eig"] - gamma2), direct
+
+
 @pytest.mark.parametrize("step", ["cholesky", "reduced"])
 def test_every_accepted_step_carries_a_tight_lemma1_certificate(step):
     """Each accepted exp step's Â(Δξ*) gets Lemma 1's tight certificate, re-solved with Δξ*
