@@ -25,8 +25,8 @@ def lemma1_certificate(A_hat, relative_gap: float = 1e-7) -> dict:
     inequalities are invariant under congruence, so they are solved and checked in the chart
     of Â's real eigenvectors, Â = T D T⁻¹ (D real block diagonal; the original chart where T
     is near singular): W_D = (D/γ)W_D(D/γ)ᵀ + I, and W = T W_D Tᵀ / σ_min(T)² satisfies
-    W ⪰ λ_min(W_D) I and (1 − µ)W − ÂWÂᵀ = T L Tᵀ / σ_min(T)² ⪰ λ_min(L) I with L =
-    γ²W_D − DW_DDᵀ. Returns µ, the gap, those lower bounds (``certificate_min_eig`` =
+    W ⪰ λ_min(W_D) I and (1 − µ)W − ÂWÂᵀ = T L Tᵀ / σ_min(T)² ⪰ λ_min(L) I (λ_min(L) ≥ 0)
+    with L = γ²W_D − DW_DDᵀ. Returns µ, the gap, those lower bounds (``certificate_min_eig`` =
     λ_min(L), ``w_min_eig_minus_1`` = λ_min(W_D) − 1), tr W, the chart's condition number
     and its residual ‖ÂT − TD‖ / (‖Â‖‖T‖)."""
     A_hat = np.asarray(A_hat, dtype=float)
