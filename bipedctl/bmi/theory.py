@@ -37,12 +37,12 @@ def lemma1_certificate(A_hat, relative_gap: float = 1e-7) -> dict:
                 "chart_residual": float("nan")}
     gamma = rho * (1 + relative_gap) if rho > 0 else relative_gap
     D, T = cdf2rdf(*np.linalg.eig(A_hat))
-    if np.linalg.cond(T) > 1e8:  # (nearly) defective: no better chart than the given one
-        D, T = A_hat, np.eye(len(A_hat))
+    sigma = np.linalg.svd(T, compute_uv=False)
+    if sigma[0] > 1e8 * sigma[-1]:  # (nearly) defective: no better chart than the given one
+        D, T, sigma = A_hat, np.eye(len(A_hat)), np.ones(len(A_hat))
     W_D = solve_discrete_lyapunov(D / gamma, np.eye(len(A_hat)))
     W_D = 0.5 * (W_D + W_D.T)
     L = gamma**2 * W_D - D @ W_D @ D.T
-    sigma = np.linalg.svd(T, compute_uv=False)
     return {"mu": float(1 - gamma**2), "gap": float(gamma - rho),
             "certificate_min_eig": float(np.linalg.eigvalsh(0.5 * (L + L.T)).min()),
             "w_min_eig_minus_1": float(np.linalg.eigvalsh(W_D).min() - 1),

@@ -593,5 +593,6 @@ class PoincarePlant:
             self._balance = matrix_balance(A, permute=False, separate=True)[1][0]
         d = self._balance
         Ui, Uo = U * d[None, :], U / d[None, :]  # x = U D s, s = D⁻¹ Uᵀ x
+        weight, correlation = self.persistent
         return Linearization(Uo.T @ DP @ Ui, Uo.T @ B, self.C_full @ Ui, Uo.T @ dDP @ Ui, Uo.T @ dB,
-                             *self.persistent)
+                             persistent_weight=weight, persistent_correlation=correlation)
