@@ -118,7 +118,7 @@ def test_step_iterations_reach_every_step(tmp_path):
     for key in ("robot", "gait", "controller"):
         study[key] = str((root / study[key]).resolve())
     capped = study | {"exp": dict(study.get("exp", {})) | {"step_iterations": 2, "max_iter": 2},
-                      "h2": dict(study.get("h2", {})) | {"step_iterations": 2, "max_iter": 2}}
+                      "h2": dict(study.get("h2", {})) | {"step_iterations": 2, "max_iter": 2, "step": "cholesky"}}
     (tmp_path / "capped.yaml").write_text(yaml.safe_dump(capped))
     runs = [["design", "exp", str(tmp_path / "capped.yaml"), "--out", str(tmp_path / "exp")],
             ["design", "exp", str(STUDY), "--out", str(tmp_path / "stable")],

@@ -279,8 +279,8 @@ def h2(study: StudyArg = None, out: OutOpt = Path("out/design-h2"),
        max_iter: Annotated[int | None, typer.Option("--max-iter")] = None,
        method: MethodOpt = None,
        max_rho: Annotated[float | None, typer.Option("--max-rho", help="Stability margin kept: ρ(A) below.")] = None,
-       step: Annotated[str | None, typer.Option(help="'cholesky' (the NLP of (32)-(36)) or 'reduced' "
-                                                    "(BFGS on the exact linearized H2²).")] = None,
+       step: Annotated[str | None, typer.Option(help="'reduced' (BFGS on the exact linearized H2²; the "
+                                                    "study default) or 'cholesky' (the NLP of (32)-(36)).")] = None,
        resume: Annotated[bool, typer.Option()] = False,
        certify: Annotated[bool, typer.Option(help="Evaluate Theorem 3's condition (44) at each iterate.")] = False,
        ) -> None:

@@ -60,9 +60,12 @@ class H2Design(Strict):
     # stack the design_models' measured stride maps as the exp stage does: the H2 norm is
     # their sum, and max_rho holds for every model
     across_models: bool = False
-    # the H2 step's solver: the Cholesky NLP of (32)-(36), or its reduced form (µ the exact
-    # Lyapunov H2² of the linearized model, BFGS on Δξ alone; bmi/nonsmooth.py ReducedH2Step)
-    step: Literal["cholesky", "reduced"] = "cholesky"
+    # the H2 step's solver: the reduced form of (32)-(36) (µ the exact Lyapunov H2² of the
+    # linearized model, BFGS on Δξ alone, ended by Newton's decrement test; bmi/nonsmooth.py
+    # ReducedH2Step), or the Cholesky NLP, which leaves 1–2 of 8 steps at n = 17 and its one
+    # n = 27 step at Ipopt's cap (bench/bench_direct.py) and the 3D state-output steps in the
+    # slack form at the cap; the paper's 3D H2 problem (studies/biped3d-h2-paper.yaml) keeps it
+    step: Literal["cholesky", "reduced"] = "reduced"
     step_iterations: PositiveInt = 300  # Ipopt's cap per Cholesky step (see ExpDesign.step_iterations)
     w_growth: float = Field(1.0, ge=1.0)  # see ExpDesign.w_growth
     bfgs_iterations: PositiveInt = 300

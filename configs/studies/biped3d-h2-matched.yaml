@@ -10,7 +10,7 @@ controller: ../controllers/biped3d.yaml
 orbit: ../orbits/biped3d-0.6.npz
 output: state
 exp: {w: 5.0, max_iter: 20, target_rho: 0.7}
-h2: {w: 0.1, max_iter: 8, matched_channels: true, mismatch_weight: 10.0, rounds: 2}
+h2: {w: 0.1, max_iter: 8, step: cholesky, matched_channels: true, mismatch_weight: 10.0, rounds: 2}
 design_models:
   - {name: mujoco-1ms, model: mujoco, contact: {time_constant: 0.001}}
   - {name: mujoco-4ms, model: mujoco, contact: {time_constant: 0.004}}

@@ -8,4 +8,4 @@ controller: ../controllers/biped3d.yaml
 orbit: ../orbits/biped3d-0.6.npz
 output: state
 exp: {w: 5.0, max_iter: 20, target_rho: 0.7}
-h2: {w: 0.1, max_iter: 8, step: reduced}
+h2: {w: 0.1, max_iter: 8}
