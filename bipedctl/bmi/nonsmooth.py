@@ -91,6 +91,8 @@ class _PolishedStep:
     perturbations of Δξ), and a smaller promised decrease cannot be measured."""
 
     rtol = 1e-10
+    # the last solve's end: point, objective, decrement λ² and gradient norm (nan before one)
+    last_point, last_objective, last_decrement, last_gradient = None, float("nan"), float("nan"), float("nan")
 
     def _polished(self, f, z: np.ndarray, fz: float) -> bool:
         self.last_point, self.last_objective, self.last_decrement = z, fz, float("inf")
