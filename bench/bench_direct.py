@@ -116,15 +116,35 @@ def h2_runs(plant, xi_stable, scale=None, bmi_iter: int = 8, bfgs_iter: int = 30
     return out
 
 
+# (n, p, families, BMI H2 iterations): at n = 27, p = 275 one Cholesky H2 step takes minutes
+FAMILIES = ((8, 20, 5, 8), (17, 78, 3, 8), (27, 275, 1, 1))
+
+
+def stable_start(plant, p: int) -> np.ndarray:
+    """The H2 runs' common start: BFGS on ρ from ξ = 0 to ρ < 0.85."""
+    return design_direct(plant, np.zeros(p), "exp", target_rho=0.85, max_iter=2000)[0].xi
+
+
+def plant_3d():
+    """The 3D default plant with the paper's H2 problem (post-impact velocities to the COM
+    velocity; the default study's own H2 stage is on the touchdown heights), its parameter
+    scale, ξ⁰ and the shipped exp design's ξ."""
+    from bipedctl.cli.study import Study
+    from bipedctl.config.loader import config_path
+
+    st = Study.open(config_path("studies", "biped3d-h2-paper"))
+    plant = st.plant(st.orbit())
+    shipped = Study.open(config_path("studies", "biped3d-h2-paper"), Path("results/biped3d-exp/controller.yaml"))
+    return plant, st.layout.parameter_scale[plant.free], st.layout.xi0, shipped.layout.xi0
+
+
 def matrices() -> list[dict]:
     rows = []
-    # at n = 27, p = 275 one BMI H2 step takes minutes: one step there
-    for n, p, k, h2_iter in ((8, 20, 5, 8), (17, 78, 3, 8), (27, 275, 1, 1)):
+    for n, p, k, h2_iter in FAMILIES:
         for seed in range(k):
             plant = family(n, p, seed)
             row = {"n": n, "p": p, "seed": seed, "exp": exp_runs(plant, np.zeros(p))}
-            stable = design_direct(plant, np.zeros(p), "exp", target_rho=0.85, max_iter=2000)[0].xi
-            row["h2"] = h2_runs(plant, stable, bmi_iter=h2_iter)
+            row["h2"] = h2_runs(plant, stable_start(plant, p), bmi_iter=h2_iter)
             rows.append(row)
             e, h = row["exp"], row["h2"]
             print(f"n {n:2d} p {p:3d} #{seed}: to 0.65 BMI {e['bmi']['to_0.65']} (slowest step "
@@ -140,27 +160,17 @@ def matrices() -> list[dict]:
 
 
 def robot_3d() -> dict:
-    from bipedctl.cli.study import Study
-    from bipedctl.config.loader import config_path
-
-    # the paper's H2 problem (post-impact velocities to the COM velocity); the default study's
-    # own H2 stage is on the touchdown heights
-    st = Study.open(config_path("studies", "biped3d-h2-paper"))
-    orbit = st.orbit()
-    plant = st.plant(orbit)
-    scale = st.layout.parameter_scale[plant.free]
-    xi0 = st.layout.xi0
+    plant, scale, xi0, xi_shipped = plant_3d()
     exp = exp_runs(plant, xi0, scale, min_iter=300, bfgs_iter=300)
     print(f"3D exp: to 0.65 BMI {exp['bmi']['to_0.65']}, reduced steps {exp['bmi_reduced']['to_0.65']}, "
           f"BFGS {exp['bfgs']['to_0.65']}; "
           f"to 0.9 BMI {exp['bmi']['to_0.9']}, BFGS {exp['bfgs']['to_0.9']}; BFGS min ρ "
           f"{exp['bfgs_minimum']['rho']:.3f} in {exp['bfgs_minimum']['seconds']} s", flush=True)
-    shipped = Study.open(config_path("studies", "biped3d-h2-paper"), Path("results/biped3d-exp/controller.yaml"))
-    h2 = h2_runs(plant, shipped.layout.xi0, scale)
+    h2 = h2_runs(plant, xi_shipped, scale)
     # the reduced steps (every one solved, the cap a barrier) up to 30 iterations: the paper's
     # −57% is reached, but that design falls in MuJoCo and on rigid ground (results/README.md)
     c, t0 = Counted(plant), time.perf_counter()
-    res = design_h2(c, shipped.layout.xi0, w=0.1, max_iter=30, max_rho=0.9, scale=scale,
+    res = design_h2(c, xi_shipped, w=0.1, max_iter=30, max_rho=0.9, scale=scale,
                     solver=ReducedH2Step(w=0.1, max_rho=0.9))
     h2["bmi_reduced_30"] = {"h2": res.final.h2_norm, "reduction": 1 - res.final.h2_norm / h2["start_h2"],
                             "rho": res.final.spectral_radius, "seconds": round(time.perf_counter() - t0, 2),
@@ -184,26 +194,19 @@ def reduced_only() -> dict:
     """The BMI iteration with the reduced steps alone (bmi/nonsmooth.py, each ending with
     Newton's decrement test), on the same families and the 3D default plant: minutes, where
     the Cholesky H2 steps at n = 27 take half an hour."""
-    from bipedctl.cli.study import Study
-    from bipedctl.config.loader import config_path
-
     rows = []
-    for n, p, k in ((8, 20, 5), (17, 78, 3), (27, 275, 1)):
+    for n, p, k, _ in FAMILIES:
         for seed in range(k):
             plant = family(n, p, seed)
-            stable = design_direct(plant, np.zeros(p), "exp", target_rho=0.85, max_iter=2000)[0].xi
             row = {"n": n, "p": p, "seed": seed,
                    "exp": exp_runs(plant, np.zeros(p), methods=("bmi_reduced",))["bmi_reduced"],
-                   "h2": h2_runs(plant, stable, methods=("bmi_reduced",))}
+                   "h2": h2_runs(plant, stable_start(plant, p), methods=("bmi_reduced",))}
             rows.append(row)
             print(f"n {n:2d} p {p:3d} #{seed}: exp {row['exp']}; H2 {row['h2']}", flush=True)
-    st = Study.open(config_path("studies", "biped3d-h2-paper"))
-    plant = st.plant(st.orbit())
-    scale = st.layout.parameter_scale[plant.free]
-    shipped = Study.open(config_path("studies", "biped3d-h2-paper"), Path("results/biped3d-exp/controller.yaml"))
-    robot = {"exp": exp_runs(plant, st.layout.xi0, scale, methods=("bmi_reduced",))["bmi_reduced"],
-             "h2": h2_runs(plant, shipped.layout.xi0, scale, methods=("bmi_reduced",)),
-             "h2_30": h2_runs(plant, shipped.layout.xi0, scale, bmi_iter=30, methods=("bmi_reduced",))}
+    plant, scale, xi0, xi_shipped = plant_3d()
+    robot = {"exp": exp_runs(plant, xi0, scale, methods=("bmi_reduced",))["bmi_reduced"],
+             "h2": h2_runs(plant, xi_shipped, scale, methods=("bmi_reduced",)),
+             "h2_30": h2_runs(plant, xi_shipped, scale, bmi_iter=30, methods=("bmi_reduced",))}
     print(f"3D: exp {robot['exp']}; H2 {robot['h2']}; H2, 30 iterations {robot['h2_30']}", flush=True)
     return {"matrices": rows, "biped3d": robot}
 
