@@ -52,16 +52,31 @@ def test_3d_gait_is_symmetric(name):
     np.testing.assert_allclose(np.concatenate([xL[:n], qd]), orbit.phase("R").nodes[:, 0], atol=1e-8)
 
 
-def test_landing_options_hold_on_the_solved_planar_gait(model2d):
+@pytest.fixture(scope="module")
+def free_planar_gait(model2d):
+    """The planar optimum at 30 intervals, no landing or start options."""
+    import bipedctl.gait.optimize as opt
+
+    base = load_gait(config_path("gaits", "biped2d-0.6")).model_copy(update={"intervals": 30})
+    return base, opt.to_orbit(model2d, opt.solve_gait(model2d, base))
+
+
+def _acceleration(model, orbit, node: int) -> np.ndarray:
+    """q̈ of the orbit's right stance at one of its nodes, under the orbit's own torques."""
+    ph, n = orbit.phase("R"), model.n
+    x = ph.nodes[:, node]
+    return np.array(model.pinned("R").forward_dynamics(x[:n], x[n:], ph.law(x[:n]))).ravel()
+
+
+def test_landing_options_hold_on_the_solved_planar_gait(model2d, free_planar_gait):
     """clearance_profile "parabola" bounds the swing foot from below at every node, and
     landing_acceleration bounds every |q̈| at touchdown; both bind on the planar optimum
     (the unconstrained one skims lower and lands with larger accelerations)."""
     import bipedctl.gait.optimize as opt
 
-    base = load_gait(config_path("gaits", "biped2d-0.6"))
+    base, free = free_planar_gait
     n = model2d.n
-    free = opt.to_orbit(model2d, opt.solve_gait(model2d, base.model_copy(update={"intervals": 30})))
-    spec = base.model_copy(update={"intervals": 30, "clearance_profile": "parabola", "landing_acceleration": 8.0})
+    spec = base.model_copy(update={"clearance_profile": "parabola", "landing_acceleration": 8.0})
     orbit = opt.to_orbit(model2d, opt.solve_gait(model2d, spec))
 
     def heights_and_end_acceleration(orb):
@@ -69,9 +84,7 @@ def test_landing_options_hold_on_the_solved_planar_gait(model2d):
         X = ph.nodes
         swing = model2d.pinned("R").swing_foot
         z = np.array([float(np.array(swing(X[:n, k], X[n:, k])[0])[2, 0]) for k in range(X.shape[1])])
-        q, v = X[:n, -1], X[n:, -1]
-        acc = np.array(model2d.pinned("R").forward_dynamics(q, v, ph.law(q))).ravel()
-        return z, acc
+        return z, _acceleration(model2d, orb, -1)
 
     z_free, a_free = heights_and_end_acceleration(free)
     z, acc = heights_and_end_acceleration(orbit)
@@ -79,6 +92,21 @@ def test_landing_options_hold_on_the_solved_planar_gait(model2d):
     assert np.all(z[1:-1] >= 4 * spec.clearance * s[1:-1] * (1 - s[1:-1]) - 2e-3)  # the refined grid, between nodes
     assert np.abs(acc).max() <= spec.landing_acceleration * 1.05
     assert np.abs(a_free).max() > spec.landing_acceleration or np.any(z_free < 4 * spec.clearance * s * (1 - s) - 2e-3)
+
+
+def test_start_acceleration_bounds_the_post_impact_transient(model2d, free_planar_gait):
+    """start_acceleration bounds every |q̈| at the start of the step (just after the impact)
+    and binds at half the free optimum's largest (69 rad/s² at the stance knee): the
+    transient that, through the law's velocity reference, sets ∂F_n/∂θ there."""
+    import bipedctl.gait.optimize as opt
+
+    base, free = free_planar_gait
+    a_free = _acceleration(model2d, free, 0)
+    bound = 0.5 * np.abs(a_free).max()
+    orbit = opt.to_orbit(model2d, opt.solve_gait(model2d, base.model_copy(update={"start_acceleration": bound})))
+    a = _acceleration(model2d, orbit, 0)
+    assert np.abs(a).max() <= bound * (1 + 1e-3)
+    assert np.abs(a).max() >= bound * (1 - 1e-2)  # active: the optimum wants more
 
 
 def test_time_limit_stops_the_gait_optimizer(model2d):

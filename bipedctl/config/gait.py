@@ -43,6 +43,12 @@ class GaitSpec(BaseModel):
     # accelerating hard at touchdown (200 rad/s² at the knee on the unconstrained optimum)
     # turns millisecond timing errors into rad/s velocity errors through the impact.
     landing_acceleration: float | None = Field(None, gt=0)
+    # every coordinate's |q̈| just after the impact, t = 0, at most [rad/s²] (None: free). The
+    # law's velocity reference h_d'(θ)θ̇ turns a phase error δθ into an output-rate error
+    # h_d''(θ)θ̇² δθ, so a fast post-impact transient on the orbit (the default gait's stance
+    # knee at −71 rad/s²) makes the start-of-step normal force hypersensitive to θ (kd times
+    # it is 90% of ∂F_n/∂θ = 33,000 N/rad there: a phase error of 0.02 unloads the foot).
+    start_acceleration: float | None = Field(None, gt=0)
     # the heading (base rotation about the vertical) within ±yaw_amplitude at every node [rad]
     # (None: free; 3D only). A point-foot gait may swing the torso ±19° per step; soft ground
     # then reverses that yaw rate through the trailing foot's friction in double support.

@@ -300,6 +300,8 @@ def _step(tr: _Transcription, model: RobotModel, spec: GaitSpec, stance: str, c:
     tr.add(cs.DM(c).T @ X[n:, :], THETA_RATE / scale.time, np.inf, unit=1 / un.t)  # θ strictly increasing
     if spec.landing_acceleration is not None:  # q̈ at the last RK4 stage, t = T
         tr.add(A[3 * n:, N - 1], -spec.landing_acceleration, spec.landing_acceleration, unit=1 / un.t**2)
+    if spec.start_acceleration is not None:  # q̈ at the first RK4 stage, t = 0
+        tr.add(A[:n, 0], -spec.start_acceleration, spec.start_acceleration, unit=1 / un.t**2)
     qd_act = X[n:, :N][model.index(model.actuators), :]
     tr.add(U * qd_act - (Pp - Pm), 0, 0, unit=power)
     mgl = weight * scale.leg_length
