@@ -188,3 +188,25 @@ def test_no_tolerance_without_a_stationary_walk(planar_plant, study):
 
     assert spectral_radius(planar_plant(study.layout.xi0).A) > 1
     assert disturbance_tolerance(planar_plant, study.layout.xi0, FRICTION) is None
+
+
+@pytest.mark.parametrize("stance", ["R", "L"])
+def test_start_phase_sensitivity_matches_central_differences(planar_plant, study, stance, rng):
+    """∂F_n/∂θ at the phase's start against central differences of the production law's force
+    along δq = c δθ/‖c‖², at a random ξ; the figures it is made of agree with each other."""
+    from bipedctl.poincare.margins import start_phase_sensitivity
+
+    xi = study.layout.xi0 + 0.05 * rng.normal(size=study.layout.xi0.size)
+    (row,) = [r for r in start_phase_sensitivity(planar_plant, xi) if r.stance == stance]
+    ph, n = planar_plant.phases[stance], planar_plant.model.n
+    c = np.asarray(ph.phase.law.c, dtype=float)
+    x0 = ph.phase.nodes[:, 0]
+    d = np.concatenate([c / (c @ c), np.zeros(n)])
+    eps = 1e-6
+    fd = (_stepped_margins(planar_plant, stance, xi, x0 + eps * d, 0)[1]
+          - _stepped_margins(planar_plant, stance, xi, x0 - eps * d, 0)[1]) / (2 * eps)
+    np.testing.assert_allclose(row.phase_gradient, fd, rtol=1e-6)
+    np.testing.assert_allclose(row.normal_force, _stepped_margins(planar_plant, stance, xi, x0, 0)[1], rtol=1e-12)
+    np.testing.assert_allclose(row.phase_gradient, row.position_gradient * row.phase_alignment / np.linalg.norm(c),
+                               rtol=1e-12)
+    assert row.unloading_phase_error == pytest.approx(row.normal_force / abs(row.phase_gradient))

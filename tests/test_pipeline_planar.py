@@ -87,6 +87,9 @@ def test_design_exp_then_h2_through_the_cli(cache, tmp_path, orbit):
     rho = json.loads((an / "report.json").read_text())["initial"]["spectral_radius"]
     assert rho == pytest.approx(rep["final"]["spectral_radius"], rel=1e-9)
     an_rep = json.loads((an / "report.json").read_text())
+    starts = an_rep["start_phase_sensitivity"]  # both stances, finite, the orbit's foot loaded
+    assert [r["stance"] for r in starts] == ["R", "L"]
+    assert all(r["normal_force"] > 0 and 0 < r["unloading_phase_error"] < np.inf for r in starts)
     gain = an_rep["peak_gain"]
     assert gain["value"] >= rho ** gain["stride"] and gain["stride"] >= 1
     every = an_rep["all_eigenvalues"]  # all of A's eigenvalues, the first of modulus ρ

@@ -16,7 +16,7 @@ from bipedctl.bmi.linear import peak_gain, spectral_radius
 from bipedctl.cli.common import console, handles_bad_input, write_json, write_page
 from bipedctl.cli.study import Study
 from bipedctl.gait import load_gait
-from bipedctl.poincare.margins import disturbance_tolerance, within_step_margins
+from bipedctl.poincare.margins import disturbance_tolerance, start_phase_sensitivity, within_step_margins
 from bipedctl.report.meta import provenance
 from bipedctl.report.plots import eigenvalue_plot
 
@@ -92,6 +92,7 @@ def analyze(study: StudyArg = None,
     gap = map_simulator_gap(st, orbit, plant, lin)
     friction = load_gait(st.paths["gait"]).friction
     margins = within_step_margins(plant, st.layout.xi0, friction)
+    phase_rows = start_phase_sensitivity(plant, st.layout.xi0)
     tolerance = disturbance_tolerance(plant, st.layout.xi0, friction, lin=lin)
     contact = contact_models(st, orbit, plant)
     fragile = fragility(plant, st.layout.xi0, scale=st.layout.parameter_scale[plant.free])
@@ -115,6 +116,11 @@ def analyze(study: StudyArg = None,
                       f"or a post-impact state error of {m.friction_closing_state:.3g} "
                       f"({m.friction_closing_state_time:.3f} s); the foot unloads at {m.normal_closing:.3g} rad/s "
                       f"or {m.normal_closing_state:.3g}")
+    for ph in phase_rows:
+        console.print(f"{ph.stance} stance, at its start: ∂F_n/∂q {ph.position_gradient:,.0f} N/rad, ∂F_n/∂q̇ "
+                      f"{ph.rate_gradient:,.0f} N s/rad; along the phase θ, ∂F_n/∂θ = {ph.phase_gradient:,.0f} N/rad "
+                      f"(cos {ph.phase_alignment:.3f} with it): a phase error of {ph.unloading_phase_error:.3g} rad "
+                      f"unloads the foot ({ph.normal_force:.0f} N)", highlight=False)
     if tolerance is not None:
         console.print(f"impact-velocity disturbances d\\[k] ~ N(0, σ²) per stride: to first order the worst margin's "
                       f"standard deviation equals the margin at σ = {tolerance.sigma:.3g} rad/s ({tolerance.stance} "
@@ -140,6 +146,7 @@ def analyze(study: StudyArg = None,
         "peak_gain": {"value": gain, "stride": k_gain, "chart": "orthonormal basis of S, state units"},
         "dimension": lin.A.shape[0], "free_parameters": int(lin.p), "map_simulator_gap": gap,
         "within_step_margins": [m.as_dict() for m in margins],
+        "start_phase_sensitivity": [r.as_dict() for r in phase_rows],
         "disturbance_tolerance": tolerance.as_dict() if tolerance is not None else None,
         "contact_models": contact or None,
         "fragility": fragile.as_dict(),

@@ -125,6 +125,42 @@ def within_step_margins(plant: PoincarePlant, xi: np.ndarray, friction: float, e
     return out
 
 
+@dataclass
+class StartPhaseSensitivity:
+    """Per stance phase, just after the impact: how the stance foot's normal force moves with
+    a post-impact state error, and the part of it along the phase θ = c·q. The law reads every
+    reference at θ, and its velocity reference q_d'(θ)θ̇ turns a phase error δθ into the rate
+    error q_d''(θ)θ̇ δθ, which kd multiplies: where the orbit's post-impact transient is fast
+    (large q_d''), ∂F_n/∂θ is large and a small phase error unloads the foot (the 3D default
+    gait: 33,000 N/rad, 90% of it that kd term; the gait option ``start_acceleration``)."""
+
+    stance: str
+    normal_force: float  # F_n at the phase's start on the orbit [N]
+    position_gradient: float  # ‖∂F_n/∂q‖ [N/rad]
+    rate_gradient: float  # ‖∂F_n/∂q̇‖ [N s/rad]
+    phase_gradient: float  # ∂F_n/∂θ along δq = c δθ/‖c‖² [N/rad]
+    phase_alignment: float  # cos(∂F_n/∂q, c): 1 where the phase direction is all of it
+    unloading_phase_error: float  # F_n / |∂F_n/∂θ|: the phase error that unloads the foot [rad]
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def start_phase_sensitivity(plant: PoincarePlant, xi: np.ndarray) -> list[StartPhaseSensitivity]:
+    """The closed loop's ∂F_n/∂x⁺ at the start of both stance phases (first order, as the
+    within-step margins), split into positions, rates and the phase direction c."""
+    n, out = plant.model.n, []
+    for stance in plant.phases:
+        c = np.asarray(plant.phases[stance].phase.law.c, dtype=float)
+        _, _, _, fn, r_n = next(_margin_rows(plant, stance, xi, 1.0, plant.phases[stance].phase.steps))
+        rq = r_n[:n]
+        dtheta = float(rq @ c / (c @ c))
+        out.append(StartPhaseSensitivity(stance, float(fn), float(np.linalg.norm(rq)), float(np.linalg.norm(r_n[n:])),
+                                         dtheta, float(rq @ c / (np.linalg.norm(rq) * np.linalg.norm(c))),
+                                         float(fn / abs(dtheta)) if dtheta else np.inf))
+    return out
+
+
 def _stride_rows(plant: PoincarePlant, xi: np.ndarray, friction: float, every: int):
     """Per margin node of the stride after the section state x (left stance from Δ_RL(x),
     right stance from Δ_LR(φ_L(Δ_RL(x))), to first order): (stance, "friction" or "normal
