@@ -45,7 +45,7 @@ class GaitSpec(BaseModel):
     landing_acceleration: float | None = Field(None, gt=0)
     # every coordinate's |q̈| just after the impact, t = 0, at most [rad/s²] (None: free). The
     # law's velocity reference h_d'(θ)θ̇ turns a phase error δθ into an output-rate error
-    # h_d''(θ)θ̇² δθ, so a fast post-impact transient on the orbit (the default gait's stance
+    # h_d''(θ)θ̇ δθ, so a fast post-impact transient on the orbit (the default gait's stance
     # knee at −71 rad/s²) makes the start-of-step normal force hypersensitive to θ (kd times
     # it is 90% of ∂F_n/∂θ = 33,000 N/rad there: a phase error of 0.02 unloads the foot).
     start_acceleration: float | None = Field(None, gt=0)
