@@ -60,7 +60,8 @@ def stride_map(st, orbit) -> dict:
     rows = {}
     try:
         for h in (1e-4, 1e-3, 1e-2):
-            mp = MeasuredPlant(rigid, pool, step=h, modes=None, newton=0)
+            # the FD Jacobian at x* itself, however far one stride from x* lands (no search)
+            mp = MeasuredPlant(rigid, pool, step=h, modes=None, newton=0, accept=np.inf, settle=0)
             t = time.perf_counter()
             lin = mp(st.layout.xi0)
             rows[f"{h:g}"] = {"seconds": time.perf_counter() - t, "spectral_radius": spectral_radius(lin.A),
