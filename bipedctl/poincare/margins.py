@@ -152,6 +152,7 @@ def start_phase_sensitivity(plant: PoincarePlant, xi: np.ndarray) -> list[StartP
     n, out = plant.model.n, []
     for stance in plant.phases:
         c = np.asarray(plant.phases[stance].phase.law.c, dtype=float)
+        # the phase's first row only (friction enters the cone's row, not F_n's)
         _, _, _, fn, r_n = next(_margin_rows(plant, stance, xi, 1.0, plant.phases[stance].phase.steps))
         rq = r_n[:n]
         dtheta = float(rq @ c / (c @ c))
