@@ -236,3 +236,28 @@ def test_after_a_run_log_the_console_writes_to_the_current_stdout(tmp_path, caps
     assert "after the run" in capsys.readouterr().out
     res = runner.invoke(app, ["schema", "study"])
     assert res.exit_code == 0 and "exp" in res.output
+
+
+def test_runs_of_a_swept_design_inherit_its_overrides_and_expand_with_it():
+    """An H2 design, a walk and a matrix of a gait sweep's designs run on each design's own gait
+    (the overrides of the design they name), and a run naming both the swept exp and the H2
+    runs expanded from it expands once over their common points."""
+    from bipedctl.batch.plan import plan
+    from bipedctl.config.batch import BatchSpec
+
+    spec = BatchSpec.model_validate({"study": str(STUDY), "runs": [
+        {"name": "exp", "command": "design exp", "sweep": {"gait.step_length": [0.3, 0.35]}},
+        {"name": "h2", "command": "design h2", "from": "exp"},
+        {"name": "one", "command": "design h2", "from": "exp-step_length0.35", "set": {"h2.w": 0.2}},
+        {"name": "rob", "command": "robustness", "controller": "exp", "compare": ["h2"]}]})
+    runs = {r.name: r for r in plan(spec, STUDY.parent, "b")}
+    assert list(runs) == ["exp-step_length0.3", "exp-step_length0.35", "h2-step_length0.3",
+                          "h2-step_length0.35", "one", "rob-step_length0.3", "rob-step_length0.35"]
+    for length in (0.3, 0.35):
+        for name in ("exp", "h2", "rob"):
+            assert runs[f"{name}-step_length{length}"].inputs["gait"]["step_length"] == length
+        rob = runs[f"rob-step_length{length}"]
+        assert rob.refs["controller_run"] == f"exp-step_length{length}"
+        assert rob.refs["compare_runs"] == [f"h2-step_length{length}"]
+    assert runs["one"].inputs["gait"]["step_length"] == 0.35 and runs["one"].inputs["study"]["h2"]["w"] == 0.2
+    assert runs["one"].overrides == {"gait.step_length": 0.35, "h2.w": 0.2}

@@ -41,6 +41,8 @@ class Run:
     options: dict[str, Any]
     expect: tuple[str, ...]
     point: dict[str, Any] = field(default_factory=dict)  # the sweep's values
+    # every study override applied: the named design's (inherited), the run's `set`, its point
+    overrides: dict[str, Any] = field(default_factory=dict)
 
     @property
     def needs(self) -> list[str]:
@@ -64,18 +66,29 @@ def load_batch(path: Path) -> tuple[list[Run], int | None]:
 
 
 def plan(spec: BatchSpec, root: Path, file: str) -> list[Run]:
-    """The concrete runs of a validated batch (paths relative to ``root``; errors name ``file``)."""
+    """The concrete runs of a validated batch (paths relative to ``root``; errors name ``file``).
+
+    A run that names a swept run by its base name, or a run expanded over one, is expanded over
+    the same points; every run inherits the study overrides of the design it names (controller
+    or from), so a walk or H2 design of a swept gait's design runs on that gait."""
     names = {r.name: r for r in spec.runs}
     points = {r.name: _points(r) for r in spec.runs}
     runs: dict[str, Run] = {}
+    lineage: dict[str, str | None] = {}  # the swept run a batch run is expanded over (None: not)
+    suffixes: dict[str, list[str]] = {}  # its runs' name suffixes after expansion
     for r in _ordered(spec.runs, names, file):
         where = f"runs[{spec.runs.index(r)}]"
-        upstream = _swept_upstream(r, names, points, f"{file}: {where}")
+        upstream, lineage[r.name] = _expanded_upstream(r, names, lineage, suffixes, f"{file}: {where}")
+        if r.sweep:
+            lineage[r.name] = r.name
+        suffixes[r.name] = []
         for up_suffix, (suffix, point) in itertools.product(upstream, points[r.name]):
             name = r.name + up_suffix + suffix
             if name in runs:
                 raise ConfigError(file, f"{where}.name", f"the run name {name!r} appears twice after expansion")
-            runs[name] = _concrete(r, name, up_suffix, point, names, runs, root, spec.study, f"{file}: {where}")
+            runs[name] = _concrete(r, name, up_suffix, point, names, lineage, runs, root, spec.study,
+                                   f"{file}: {where}")
+            suffixes[r.name].append(up_suffix + suffix)
     return list(runs.values())
 
 
@@ -126,25 +139,27 @@ def _base(ref: str, names: dict[str, RunSpec]) -> str | None:
     return next((b for b, r in names.items() if r.sweep and ref.startswith(b + "-")), None)
 
 
-def _swept_upstream(r: RunSpec, names: dict, points: dict, where: str) -> list[str]:
-    """The name suffixes the run is expanded over: those of the swept run it names by its
-    base name, or just "" (no expansion)."""
-    swept = {ref for ref in _references(r) if ref in names and names[ref].sweep}
-    if len(swept) > 1:
-        raise ConfigError(where, "", f"refers to {len(swept)} swept runs ({', '.join(sorted(swept))}): "
+def _expanded_upstream(r: RunSpec, names: dict, lineage: dict, suffixes: dict,
+                       where: str) -> tuple[list[str], str | None]:
+    """The name suffixes the run is expanded over (those of the expanded runs it names by
+    their base names, all of one sweep; or just "") and that sweep's run."""
+    refs = [ref for ref in _references(r) if ref in names and lineage.get(ref)]
+    sweeps = {lineage[ref] for ref in refs}
+    if len(sweeps) > 1:
+        raise ConfigError(where, "", f"refers to runs of {len(sweeps)} sweeps ({', '.join(sorted(sweeps))}): "
                                      "name the concrete runs")
-    if not swept:
-        return [""]
-    return [suffix for suffix, _ in points[swept.pop()]]
+    if not refs:
+        return [""], None
+    return suffixes[refs[0]], sweeps.pop()
 
 
-def _concrete(r: RunSpec, name: str, up_suffix: str, point: dict, names: dict, done: dict[str, Run],
-              root: Path, default_study: str | None, where: str) -> Run:
+def _concrete(r: RunSpec, name: str, up_suffix: str, point: dict, names: dict, lineage: dict,
+              done: dict[str, Run], root: Path, default_study: str | None, where: str) -> Run:
     def resolve(ref: str | None, key: str):
         """A run name (base name of a swept run: the point's), else a file relative to the batch."""
         if ref is None:
             return {}
-        concrete = ref + up_suffix if ref in names and names[ref].sweep else ref
+        concrete = ref + up_suffix if ref in names and lineage.get(ref) else ref
         if concrete in done:
             return {f"{key}_run": concrete}
         if ref in names:
@@ -170,9 +185,11 @@ def _concrete(r: RunSpec, name: str, up_suffix: str, point: dict, names: dict, d
         if k in options and not Path(options[k]).is_file():
             raise ConfigError(where, f"options.{k}", f"file not found: {r.options[k]}")
     study = r.study or default_study
-    inputs = derived_inputs(root / study if study else config_path("studies", "biped3d-exp"), r.set | point, where)
+    design = refs.get("controller_run") or refs.get("from_run")
+    overrides = {**(done[design].overrides if design else {}), **r.set, **point}
+    inputs = derived_inputs(root / study if study else config_path("studies", "biped3d-exp"), overrides, where)
     key = _key(r.command, inputs, refs, options, [done[n].key for n in upstream_runs(refs)])
-    return Run(name, r.command, key, inputs, refs, options, tuple(r.expect), point)
+    return Run(name, r.command, key, inputs, refs, options, tuple(r.expect), point, overrides)
 
 
 def derived_inputs(study_path: Path, overrides: dict[str, Any], where: str) -> dict[str, dict]:
