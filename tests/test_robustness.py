@@ -110,11 +110,18 @@ def test_default_grid_is_the_issues():
                             (0.0, 0.0, 0.0, 0.001)}
 
 
-@pytest.mark.parametrize("name", ["default", "fast", "disturbance-sweep"])
+@pytest.mark.parametrize("name", sorted(p.stem for p in config_path("robustness", "default").parent.glob("*.yaml")))
 def test_shipped_grids_load(name):
     """Every grid shipped in configs/robustness is valid, its cells named uniquely."""
     g = load_grid(config_path("robustness", name))
     assert g.cells and len({c.name for c in g.cells}) == len(g.cells)
+
+
+def test_the_gait_screen_is_cells_of_the_default_grid():
+    """The gait screen's cells are the default grid's cells of the same names, unchanged."""
+    default = {c.name: c for c in load_grid(config_path("robustness", "default")).cells}
+    for c in load_grid(config_path("robustness", "gait-screen")).cells:
+        assert c == default[c.name]
 
 
 @pytest.mark.parametrize("text, key", [
