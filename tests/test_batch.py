@@ -139,6 +139,10 @@ def test_a_real_scheduler_address_runs_the_batch(tmp_path, cache):
     ([{"name": "a", "command": "design exp", "study": str(STUDY), "controller": "b"},
       {"name": "b", "command": "design exp", "study": str(STUDY), "controller": "a"}], "cycle"),
     ([{"name": "a", "command": "analyze"}, {"name": "a", "command": "analyze"}], "two runs"),
+    ([{"name": "a", "command": "design exp", "study": str(STUDY), "sweep": {"exp.w": [0.1, 0.5]}},
+      {"name": "b", "command": "design exp", "study": str(STUDY), "sweep": {"exp.max_iter": [2, 3]}},
+      {"name": "c", "command": "robustness", "study": str(STUDY), "controller": "a", "compare": ["b"]}],
+     "runs of 2 sweeps"),
 ])
 def test_a_bad_batch_file_exits_2_and_writes_nothing(tmp_path, runs, needle):
     f = _write_batch(tmp_path / "b.yaml", runs)
