@@ -104,3 +104,23 @@ def test_correction_needs_the_output_family_and_a_fraction_below_one(tmp_path):
     bad.write_text("family: output_pd\nimpact_correction: 0.95\nsubsystems: {human: {}, prosthesis: {}}\n")
     with pytest.raises(ConfigError, match="impact_correction"):
         load_controller(bad)
+
+
+def test_a_soft_stance_switch_starts_the_correction_at_the_rigid_post_impact_state(study, orbit, layout):
+    """The soft simulators switch mid-touchdown, at rates near the pre-impact ones; the phase's
+    x₀ is the rigid impact of the switch state (sim.law.switch_starts). From a pre-impact state
+    of the orbit that is the orbit's own post-impact start, and the corrected law's compliant
+    stride from x* stays near x*, where the raw switch state as x₀ blows up."""
+    from bipedctl.sim.compliant import CompliantSimulator
+    from bipedctl.sim.law import switch_starts
+
+    starts = switch_starts(study.model)
+    np.testing.assert_allclose(np.array(starts["R"](orbit.x_star)).ravel(), orbit.phase("L").nodes[:, 0], atol=1e-9)
+    np.testing.assert_allclose(np.array(starts["L"](orbit.phase("L").nodes[:, -1])).ravel(),
+                               orbit.phase("R").nodes[:, 0], atol=1e-9)
+    sim = CompliantSimulator(study.model, orbit, layout, layout.xi0)
+    y = sim.next_touchdown(orbit.x_star)
+    assert y is not None and np.linalg.norm(y - orbit.x_star) < 0.6  # measured 0.24
+    sim.switch_starts = {s: (lambda x: [x]) for s in starts}  # the raw switch state: 7.5 away
+    y_raw = sim.next_touchdown(orbit.x_star)
+    assert y_raw is None or np.linalg.norm(y_raw - orbit.x_star) > 2.0

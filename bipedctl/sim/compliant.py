@@ -14,12 +14,13 @@ from __future__ import annotations
 import casadi as cs
 import numpy as np
 
+from bipedctl.codegen import Buffered
 from bipedctl.config.contact import ContactSpec
 from bipedctl.control.layout import ControllerLayout
 from bipedctl.gait.orbit import Orbit
 from bipedctl.model.robot import RobotModel
 from bipedctl.model.units import in_robot_units
-from bipedctl.sim.law import stance_laws
+from bipedctl.sim.law import stance_laws, switch_starts
 from bipedctl.sim.rigid import SimulationResult, hip_height_limit
 from bipedctl.sim.switching import PhaseLog, StanceSwitching, deadline, section_state
 
@@ -59,6 +60,7 @@ class CompliantSimulator:
         self.x_star = orbit.x_star
         laws, self.starts = stance_laws(model, orbit, layout, xi, torque_limit, laws, law_model)
         self.laws = laws  # stance → u(x, x₀), compiled into the dynamics below
+        self.switch_starts = {s: Buffered(f) for s, f in switch_starts(model).items()}
         X = cs.MX.sym("X", 2 * ne + 4)
         qe, qde, z = X[:ne], X[ne:2 * ne], X[2 * ne:]
         stance = cs.MX.sym("left_stance")  # 0: right-stance law, 1: left-stance law
@@ -159,8 +161,8 @@ class CompliantSimulator:
                     X, t = self._switch_point(sw, *before, mon[:2, j], start)
                 except RuntimeError:
                     return None
+                start = self.switch_starts[sw.stance](self.pinned(X))[0]
                 sw.switch(t)
-                start = self.pinned(X)
                 prev = None
                 forces = np.array(self._monitor_one(X)[0])[:2, 0]  # X is off the grid
             else:
@@ -221,9 +223,10 @@ class CompliantSimulator:
             if event == "switch":
                 log.close(sw.stance)
                 log.start(t, self.pinned(X), X[:nt])
+                old = sw.stance
                 if sw.switch(t) == "R" and disturbances is not None:
                     X[ne + nt: 2 * ne] += disturbances[(sw.done - 1) // 2]
-                start = self.pinned(X)
+                start = self.switch_starts[old](self.pinned(X))[0]
                 if progress:
                     progress(sw.done)
         done = sw.done

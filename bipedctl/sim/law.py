@@ -153,6 +153,23 @@ def stance_laws(model: RobotModel, orbit: Orbit, layout: ControllerLayout, xi, t
     return fns, {s: orbit.phase(s).nodes[:, 0].copy() for s in ("R", "L")}
 
 
+def switch_starts(model: RobotModel) -> dict[str, cs.Function]:
+    """Per ending stance s, x ↦ x₀: the start state of the phase a soft stance switch begins.
+
+    The soft simulators switch about 1 ms into the touchdown, with half the weight on the new
+    foot, while the velocities are still near the pre-impact ones (compliant default ground:
+    2.8 rad/s from the rigid post-impact state). The post-impact correction blends out the
+    errors and rates the phase *starts* with, so from that state it would extrapolate a rate
+    error the contact is about to remove. x₀ is instead the rigid impact (45) of the switch
+    state, q̇⁺ = Δ_s(q, q̇): an M-orthogonal projection that stops the new foot, so the part of
+    the touchdown impulse already delivered does not count twice. The old foot is taken at
+    rest, as it nearly is at the switch."""
+    n = model.n
+    x = cs.MX.sym("x", 2 * n)
+    return {s: cs.Function(f"switch_start_{s}", [x], [cs.vertcat(x[:n], model.pinned(s).impact(x[:n], x[n:])[0])])
+            for s in ("R", "L")}
+
+
 def with_start(f: cs.Function) -> cs.Function:
     """A law u(x) as the simulators call every law, u(x, x₀) (x₀ the phase's start state,
     which only the post-impact correction reads); a law u(x, x₀) unchanged."""

@@ -19,9 +19,9 @@ from bipedctl.config.contact import MujocoContactSpec
 from bipedctl.control.layout import ControllerLayout
 from bipedctl.gait.orbit import Orbit
 from bipedctl.model.mjcf import FOOT_GEOM, FOOT_GROUND, BaseMap, to_mjcf, uses_free_joint
-from bipedctl.model.robot import RobotModel
+from bipedctl.model.robot import OTHER, RobotModel
 from bipedctl.model.units import in_robot_units
-from bipedctl.sim.law import stance_laws
+from bipedctl.sim.law import stance_laws, switch_starts
 from bipedctl.sim.rigid import SimulationResult, hip_height_limit
 from bipedctl.sim.switching import (
     DIVERGED,
@@ -65,6 +65,7 @@ class MujocoSimulator:
         self._from_mujoco = Buffered(self.base_map.from_mujoco_function(self.n - 3)) if self.free else None
         laws, self.starts = stance_laws(model, orbit, layout, xi, c.torque_limit, laws, law_model)
         self.laws = {s: Buffered(f) for s, f in laws.items()}
+        self.switch_starts = {s: Buffered(f) for s, f in switch_starts(model).items()}
         self.feet = [mj.mj_name2id(self.mj, mj.mjtObj.mjOBJ_GEOM, FOOT_GEOM[s]) for s in ("right", "left")]
         self.grounds = ([int(self.mj.body_mocapid[mj.mj_name2id(self.mj, mj.mjtObj.mjOBJ_BODY, FOOT_GROUND[s])])
                          for s in ("right", "left")] if uneven_ground else None)  # mocap indices
@@ -202,7 +203,7 @@ class MujocoSimulator:
                     qde[nt:] += disturbances[(sw.done - 1) // 2]
                     self.set_extended(qe, qde)
                     x = np.concatenate([qe[nt:], qde[nt:]])
-                start = x
+                start = self.switch_starts[OTHER[new]](x)[0]
                 if progress:
                     progress(sw.done)
         log.close(sw.stance, final=True)
@@ -263,12 +264,13 @@ class MujocoStrideMap:
                 alpha = (new_forces[k] - self.threshold) / (new_forces[k] - forces[k])
                 other = "L" if stance == "R" else "R"
                 d.qpos[:], d.qvel[:], d.qacc_warmstart[:], d.time = saved
-                d.ctrl[:] = (1 - alpha) * u + alpha * sim.laws[other](xk, xk)[0]
+                d.ctrl[:] = (1 - alpha) * u + alpha * sim.laws[other](xk, sim.switch_starts[stance](xk)[0])[0]
                 mj.mj_step(sim.mj, d)
                 new_forces = sim.normal_forces()
                 stance, t_switch, switches = other, t + (1 - alpha) * self.dt, switches + 1
                 qs, qds = sim.extended()  # the new phase starts at the crossing, inside this step
-                start = xk + (1 - alpha) * (np.concatenate([qs[nt:], qds[nt:]]) - xk)
+                crossing = xk + (1 - alpha) * (np.concatenate([qs[nt:], qds[nt:]]) - xk)
+                start = sim.switch_starts[OTHER[other]](crossing)[0]
             t += self.dt
             qe, qde = sim.extended()
             rate = np.abs(qde[nt:]).max()
