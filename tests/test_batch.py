@@ -265,3 +265,13 @@ def test_runs_of_a_swept_design_inherit_its_overrides_and_expand_with_it():
         assert rob.refs["compare_runs"] == [f"h2-step_length{length}"]
     assert runs["one"].inputs["gait"]["step_length"] == 0.35 and runs["one"].inputs["study"]["h2"]["w"] == 0.2
     assert runs["one"].overrides == {"gait.step_length": 0.35, "h2.w": 0.2}
+
+
+@pytest.mark.parametrize("path", sorted((CONFIG_ROOT / "batches").glob("*.yaml")), ids=lambda p: p.stem)
+def test_every_shipped_batch_plans(path):
+    """Each shipped batch file validates and plans (its study, gaits and grids resolve; its
+    runs' references and sweeps expand) without running anything."""
+    from bipedctl.batch.plan import load_batch
+
+    runs, _ = load_batch(path)
+    assert runs and len({r.name for r in runs}) == len(runs)

@@ -1,0 +1,12 @@
+robot: /work/main/configs/robots/biped3d.yaml
+speed: 0.6
+step_length: 0.4
+step_width: 0.16
+friction: 0.6
+clearance: 0.04
+intervals: 20
+substeps: 12
+expand: true
+objective: cmt
+landing_velocity: 0.5
+landing_acceleration: 100
