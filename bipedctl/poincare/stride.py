@@ -22,6 +22,7 @@ from __future__ import annotations
 import hashlib
 import os
 import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import casadi as cs
@@ -333,25 +334,25 @@ class StancePhase:
             Phi, Psi = Phi_next, Psi_next
         return Phi, Psi
 
-    def transitions(self, xi: np.ndarray, every: int = 1) -> list[tuple[int, np.ndarray, np.ndarray]]:
+    def transitions(self, xi: np.ndarray, every: int = 1) -> Iterator[tuple[int, np.ndarray, np.ndarray, np.ndarray]]:
         """(k, Φ_k, J_k, Jc_k) at the nodes k = 0, every, 2·every, … of the phase: Φ_k =
         ∂x_k/∂x_0 of the production map's RK4 steps, J_k = ∂ẋ/∂x of the closed loop at node k
-        and Jc_k = ∂ẋ/∂x₀ there (the post-impact correction's direct effect; 0 without it)."""
+        and Jc_k = ∂ẋ/∂x₀ there (the post-impact correction's direct effect; 0 without it).
+        Lazy: a caller that stops early does not propagate Φ over the rest of the phase."""
         nx, h = 2 * self.model.n, self.phase.h
         J = self.F0 + self.G @ self.feedback(xi)
         Gc = self.correction_inputs(xi)
         I, none = np.eye(nx), np.zeros((nx, nx))
-        Phi, out = np.eye(nx), []
+        Phi = np.eye(nx)
         for k in range(self.phase.steps):
             if k % every == 0:
-                out.append((k, Phi, J[k][0], Gc[k][0] if k < len(Gc) else none))
+                yield k, Phi, J[k][0], Gc[k][0] if k < len(Gc) else none
             K1, K2, K3, K4 = _tangent_stages(J[k], h, I)
             step = (I + h / 6 * (K1 + 2 * K2 + 2 * K3 + K4)) @ Phi
             if k < len(Gc):
                 L1, L2, L3, L4 = _input_stages(J[k], Gc[k], h)
                 step = step + h / 6 * (L1 + 2 * L2 + 2 * L3 + L4)
             Phi = step
-        return out
 
     # -- nonlinear production map --------------------------------------------------------
     def flow(self, x0: np.ndarray, xi: np.ndarray, ground: float = 0.0) -> tuple[np.ndarray, float]:
