@@ -1,4 +1,5 @@
-"""``bipedctl design exp|h2``: the iterative BMI algorithms on a study."""
+"""``bipedctl design exp|h2|stride``: the iterative BMI algorithms on a study, and the
+stride-feedback stage after them."""
 
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ from bipedctl.bmi.iterate import (
 )
 from bipedctl.bmi.linear import eigenvalues, h2_norm, spectral_radius
 from bipedctl.bmi.nonsmooth import NonsmoothExpStep, ReducedExpStep, ReducedH2Step
+from bipedctl.bmi.stride import StrideNoise, StrideProblem, design_stride
 from bipedctl.cli.analyze import OutOpt, StudyArg, eigen_table
 from bipedctl.cli.common import console, handles_bad_input, write_atomic, write_json, write_page
 from bipedctl.cli.study import Study
@@ -30,6 +32,7 @@ from bipedctl.config.study import ExpDesign, H2Design
 from bipedctl.control.layout import controller_yaml
 from bipedctl.model.legs import RobotScale
 from bipedctl.poincare.measured import MatchedChannels, touchdown_mismatch
+from bipedctl.poincare.stride import PoincarePlant
 from bipedctl.report.meta import provenance
 from bipedctl.report.plots import design_progress_plot, eigenvalue_plot, gains_plot
 
@@ -294,3 +297,63 @@ def h2(study: StudyArg = None, out: OutOpt = Path("out/design-h2"),
     _check_step(step, H2Design)
     run_design("h2", study, out, ctrl, {"w": w, "max_iter": max_iter, "method": method, "max_rho": max_rho,
                                         "step": step}, resume, certify)
+
+
+def run_stride(study: Path | None, start: Path, out: Path, overrides: dict) -> None:
+    """The stride-feedback stage (bipedctl.bmi.stride) of a designed controller into ``out``."""
+    t0 = time.perf_counter()
+    st = Study.open(study, start)
+    orbit = st.orbit_or_exit()
+    plant = st.plant(orbit)
+    xi = st.layout.xi0
+    cfg = st.spec.stride.model_copy(update={k: v for k, v in overrides.items() if v is not None})
+    scale = RobotScale.of(st.model.spec)
+    rate, length = 1 / scale.ratio("t"), scale.ratio("L")
+    noise = StrideNoise(impact=(cfg.impact_noise[0], cfg.impact_noise[1] * rate), ground=cfg.ground_noise * length,
+                        signals=(cfg.signal_noise[0], cfg.signal_noise[1] * rate))
+    problem = StrideProblem(plant, xi, noise, scale.time)
+    console.print(f"[bold]stride design: {st.spec.name}, {problem.size} free entries of M[/]")
+    console.print(f"{'iter':>4} {'H2':>10} {'ρ':>9} {'max |M|':>9}")
+
+    def show(rec: dict) -> None:
+        console.print(f"{rec['iteration']:>4} {rec['h2_norm']:10.4g} {rec['spectral_radius']:9.5f} "
+                      f"{rec['max_entry']:9.4g}", highlight=False)
+
+    res = design_stride(problem, max_rho=cfg.max_rho, iterations=cfg.iterations, on_iteration=show)
+    layout = st.layout.with_stride(res.stride)
+    # the production map with M in the law (not the stage's affine model): the design's own check
+    check = PoincarePlant(st.model, orbit, layout)
+    before, after = plant(xi), check(xi)
+    rho = spectral_radius(after.A)
+    console.print(f"[bold]{res.status}[/] H2 {np.sqrt(res.cost[0]):.4g} → {np.sqrt(res.cost[1]):.4g}; ρ "
+                  f"{res.spectral_radius[0]:.4f} → {res.spectral_radius[1]:.4f} (the return map with M: {rho:.4f})")
+    out.mkdir(parents=True, exist_ok=True)
+    eigenvalue_plot(out / "eigenvalues.png", {"without stride feedback": eigenvalues(before.A),
+                                              "with stride feedback": eigenvalues(after.A)}, initial=None)
+    write_atomic(out / "controller.yaml", controller_yaml(layout, xi))
+    write_json(out / "report.json", {"study": st.spec.name, "kind": "stride", "settings": cfg.model_dump(),
+                                     "noise": noise.__dict__, "time_scale": scale.time, **res.to_dict(),
+                                     "return_map_spectral_radius": rho, "max_entry": max(
+                                         float(np.abs(M).max()) for M in res.stride.values()),
+                                     "seconds": time.perf_counter() - t0, "provenance": provenance(st.hashes())})
+    write_page(out)
+    if not rho < 1:
+        raise typer.Exit(1)
+
+
+@app.command("stride")
+@handles_bad_input
+def stride(study: StudyArg = None, out: OutOpt = Path("out/design-stride"),
+           from_: Annotated[Path, typer.Option("--from", help="A design's output folder (exp or H2).")]
+           = Path("out/design-h2"),
+           iterations: Annotated[int | None, typer.Option(min=1, help="BFGS iterations.")] = None,
+           max_rho: Annotated[float | None, typer.Option("--max-rho", help="Stability margin kept: ρ(A) below.")]
+           = None) -> None:
+    """Stride feedback for a designed controller: M of each subsystem and phase, by an H2
+    problem whose noise includes the start signals' error on soft ground (bipedctl.bmi.stride)."""
+    ctrl = from_ / "controller.yaml"
+    if not ctrl.is_file():
+        raise ConfigError(str(ctrl), "", "no designed controller here (run `bipedctl design exp` or `h2` first)")
+    if max_rho is not None and not 0 < max_rho <= 1:
+        raise ConfigError("--max-rho", "", "expected a number in (0, 1]")
+    run_stride(study, ctrl, out, {"iterations": iterations, "max_rho": max_rho})

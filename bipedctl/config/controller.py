@@ -24,8 +24,12 @@ class PhaseBlocks(Strict):
     H_hat: Matrix | None = None
     K1: Matrix | None = None
     K2: Matrix | None = None
+    # stride feedback M_i (bipedctl.control.stride): rows the subsystem's errors (its
+    # coordinates, then its global variables), columns its start signals (coordinates,
+    # their rates, global variables, their rates)
+    stride: Matrix | None = None
 
-    @field_validator("H", "H_hat", "K1", "K2")
+    @field_validator("H", "H_hat", "K1", "K2", "stride")
     @classmethod
     def _rectangular(cls, v: Matrix | None) -> Matrix | None:
         if v is not None and len({len(row) for row in v}) > 1:
@@ -76,9 +80,15 @@ class ControllerSpec(Strict):
     impact_correction: float | None = Field(None, gt=0, le=0.8)
     # the contact guard (bipedctl.control.guard); None: the paper's law, blind to the contact
     contact_guard: ContactGuard | None = None
+    # stride feedback (bipedctl.control.stride): each phase shifts the references by M_i times
+    # the subsystem's own start signals; the phases' ``stride`` blocks (default 0) hold M_i
+    stride_feedback: bool = False
 
     @model_validator(mode="after")
     def _correction_needs_outputs(self) -> ControllerSpec:
         if self.impact_correction is not None and self.family != "output_pd":
             raise ValueError("impact_correction blends output errors: it needs family output_pd")
+        if not self.stride_feedback and any(b.stride is not None for sub in self.subsystems.values()
+                                            for b in sub.phases.values()):
+            raise ValueError("stride blocks are given but stride_feedback is off: set stride_feedback: true")
         return self

@@ -74,6 +74,20 @@ class H2Design(Strict):
     barrier: float = Field(0.0, ge=0)
 
 
+class StrideDesign(Strict):
+    """The stride-feedback stage (bipedctl.bmi.stride): M for a designed ξ. The noise is in the
+    human biped's units (rad, rad/s, m) and scaled to the robot's (rates by its time √(L/g),
+    heights by its leg length)."""
+
+    impact_noise: tuple[PositiveFloat, PositiveFloat] = (1e-3, 1e-2)  # σ_q, σ_v after each impact
+    ground_noise: PositiveFloat = 2e-3  # σ_h of the touchdown height
+    # σ_ηq, σ_ηv of the start signals: soft ground starts a phase 0.1–0.7 rad/s off the rigid
+    # model's post-impact rates (results/README.md, session 31)
+    signal_noise: tuple[PositiveFloat, PositiveFloat] = (1e-2, 1e-1)
+    max_rho: float = Field(0.9, gt=0, le=1)
+    iterations: PositiveInt = 100
+
+
 class DesignModel(Strict):
     """Another model the design must stabilize as well (DESIGN.md §3, "Robust design across
     models"): its stride map, measured by finite differences around its own fixed point,
@@ -129,6 +143,7 @@ class StudySpec(Strict):
     controller: str
     exp: ExpDesign = ExpDesign()
     h2: H2Design = H2Design()
+    stride: StrideDesign = StrideDesign()
     # d[k] of Problem 2: "velocities" (the paper's: the post-impact velocities of the L→R
     # impact), "impact_states" (every state component after both impacts: the gain from an
     # impact model's error, positions included, to the next stride) or "ground_height" (the

@@ -12,7 +12,7 @@ K_q, K_v are block-structured by subsystem, which is the decentralization.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -124,6 +124,9 @@ class ControllerLayout:
     subsystems: list[LocalSignals]
     blocks: list[Block]
     xi0: np.ndarray
+    # stride feedback M per phase ((n + nψ) × (2n + 2nψ), zero off the subsystems' own blocks;
+    # bipedctl.control.stride); empty when the controller has none
+    stride: dict[str, np.ndarray] = field(default_factory=dict)
 
     @classmethod
     def build(cls, model: RobotModel, spec: ControllerSpec, file: str = "controller") -> ControllerLayout:
@@ -154,7 +157,63 @@ class ControllerLayout:
                     off += shape[0] * shape[1]
         layout = cls(model, spec, subsystems, blocks, np.concatenate(values))
         layout._entries = layout._map_entries()
+        if spec.stride_feedback:
+            layout.stride = layout._stride_from_spec(file)
         return layout
+
+    # -- stride feedback (bipedctl.control.stride) ---------------------------------------
+    def error_rows(self, loc: LocalSignals) -> list[int]:
+        """Subsystem ``loc``'s rows of the raw errors e = (q − q_d, ψ − ψ_d)."""
+        m, n = self.model, self.model.n
+        return ([m.coordinates.index(c) for c in loc.coordinates]
+                + [n + m.global_variable_names.index(g) for g in loc.global_variables])
+
+    def signal_columns(self, loc: LocalSignals) -> list[int]:
+        """Subsystem ``loc``'s columns of the start signals z = (q, q̇, ψ, ψ̇)."""
+        m, n, ng = self.model, self.model.n, len(self.model.global_variable_names)
+        own = [m.coordinates.index(c) for c in loc.coordinates]
+        glob = [m.global_variable_names.index(g) for g in loc.global_variables]
+        return own + [n + k for k in own] + [2 * n + g for g in glob] + [2 * n + ng + g for g in glob]
+
+    def stride_shape(self) -> tuple[int, int]:
+        n, ng = self.model.n, len(self.model.global_variable_names)
+        return n + ng, 2 * (n + ng)
+
+    def stride_pattern(self) -> np.ndarray:
+        """Where M may be non-zero: each subsystem's errors from its own start signals."""
+        mask = np.zeros(self.stride_shape(), dtype=bool)
+        for loc in self.subsystems:
+            mask[np.ix_(self.error_rows(loc), self.signal_columns(loc))] = True
+        return mask
+
+    def _stride_from_spec(self, file: str) -> dict[str, np.ndarray]:
+        out = {}
+        for ph in STANCES:
+            M = np.zeros(self.stride_shape())
+            for loc in self.subsystems:
+                rows, cols = self.error_rows(loc), self.signal_columns(loc)
+                given = self.spec.subsystems[loc.name].phases.get(ph)
+                if given is None or given.stride is None:
+                    continue
+                arr = np.array(given.stride, dtype=float)
+                if arr.shape != (len(rows), len(cols)):
+                    raise ConfigError(file, f"subsystems.{loc.name}.phases.{ph}.stride",
+                                      f"expected shape {(len(rows), len(cols))} (its errors × its start "
+                                      f"signals q, q̇, ψ, ψ̇), got {arr.shape}")
+                M[np.ix_(rows, cols)] = arr
+            out[ph] = M
+        return out
+
+    def with_stride(self, stride: dict[str, np.ndarray]) -> ControllerLayout:
+        """This layout with other stride matrices (which must keep the decentralized pattern)."""
+        mask = self.stride_pattern()
+        for ph, M in stride.items():
+            if np.any(np.asarray(M)[~mask]):
+                raise ValueError(f"stride matrix of phase {ph} reads another subsystem's signals")
+        spec = self.spec.model_copy(update={"stride_feedback": True})
+        new = replace(self, spec=spec, stride={ph: np.array(M, dtype=float) for ph, M in stride.items()})
+        new._entries = self._entries
+        return new
 
     @property
     def family(self) -> str:
@@ -242,9 +301,16 @@ def controller_yaml(layout: ControllerLayout, xi: np.ndarray) -> str:
             if b.subsystem == name:
                 val = xi[b.offset: b.offset + b.shape[0] * b.shape[1]].reshape(b.shape)
                 phases.setdefault(b.phase, {})[b.kind] = val.tolist()
+        if layout.stride:
+            loc = layout.local(name)
+            for ph, M in layout.stride.items():
+                block = M[np.ix_(layout.error_rows(loc), layout.signal_columns(loc))]
+                phases.setdefault(ph, {})["stride"] = block.tolist()
         given = sub.model_dump(include={"coordinates", "actuators", "global_variables", "free"},
                                exclude_none=True)
         subs[name] = {**given, "free_phases": list(sub.free_phases), "phases": phases}
     extra = layout.spec.model_dump(include={"impact_correction", "contact_guard"}, exclude_none=True)
+    if layout.stride:
+        extra["stride_feedback"] = True
     return yaml.safe_dump({"family": layout.spec.family, "kp": layout.spec.kp,
                            "kd": layout.spec.kd, **extra, "subsystems": subs}, sort_keys=False)

@@ -34,6 +34,7 @@ from bipedctl.bmi.linear import Linearization
 from bipedctl.codegen import cache_dir
 from bipedctl.control.correction import correction_span, offsets
 from bipedctl.control.layout import ControllerLayout
+from bipedctl.control.stride import ramp, start_signal_jacobian
 from bipedctl.gait.flow import rk4
 from bipedctl.gait.orbit import Orbit, PhaseOrbit
 from bipedctl.model.robot import RobotModel
@@ -158,7 +159,7 @@ class StancePhase:
         else:
             self._build_stages(N, h)
             _save_atomic(cached, {k: getattr(self, k) for k in STAGE_DATA})
-        self.Ec, self.Edc = self._correction_rows(layout.spec.impact_correction)
+        self.Ec, self.Edc = self._with_stride(*self._correction_rows(layout.spec.impact_correction))
         xs = cs.MX.sym("x", 2 * n)
         height = model.pinned(self.stance).swing_foot(xs[:n], xs[n:])[0][2]
         self.guard = cs.Function("guard", [xs], [height, cs.gradient(height, xs)])
@@ -206,6 +207,49 @@ class StancePhase:
         # they are the rows themselves
         grid = (dth[:steps, :, None, None], thd[:steps, :, None, None])
         return offsets(self.E[0, 0], self.Ed[0, 0], grid[0], grid[1], thd0, span)
+
+    def _stride_ramp(self) -> tuple[np.ndarray, np.ndarray]:
+        """(s, ṡ) of the stride feedback's ramp at every stage point (N, 4): s(σ) and
+        s'(σ) θ̇ / span, σ = (θ − θ₀)/span (bipedctl.control.stride)."""
+        n, c = self.model.n, np.asarray(self.phase.law.c, dtype=float)
+        lo, hi = self.phase.law.theta_range
+        th0 = c @ self.phase.nodes[:n, 0]
+        s, ds = ramp((self.z[..., :n] @ c - th0) / (hi - lo))
+        return s, ds * (self.z[..., n:] @ c) / (hi - lo)
+
+    def stride_signals(self) -> np.ndarray:
+        """S₀ = ∂z/∂x₀ at the orbit's phase start: the start signals' first-order change."""
+        return start_signal_jacobian(self.model, self.phase.nodes[:, 0])
+
+    def _with_stride(self, Ec: np.ndarray, Edc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The correction rows plus the stride feedback's: δe_c = s M S₀ δx₀, δė_c = ṡ M S₀ δx₀
+        at every stage (to first order the ramp's own dependence on θ₀ and θ drops out, since
+        δz is already first order). Without stride feedback the rows are unchanged."""
+        M = self.layout.stride.get(self.stance)
+        if M is None or not np.any(M):
+            return Ec, Edc
+        s, sd = self._stride_ramp()
+        MS = M @ self.stride_signals()  # (ne, nx)
+        rows = (s[..., None, None] * MS, sd[..., None, None] * MS)
+        pad = self.phase.steps - len(Ec)
+        Ec, Edc = (np.concatenate([a, np.zeros((pad,) + a.shape[1:])]) for a in (Ec, Edc))
+        return Ec + rows[0], Edc + rows[1]
+
+    def stride_basis(self, xi: np.ndarray) -> np.ndarray:
+        """V (2n × (n + nψ)) with D(M) = D(M₀) + V (M − M₀) S₀ (D = PΦ(T) of :meth:`jacobian`):
+        the phase map is affine in the stride matrix M, since M only scales an input that
+        enters each stage as G (K_q s + K_v ṡ) M S₀ δx₀, with K_q, K_v = K(ξ)."""
+        nx, h = 2 * self.model.n, self.phase.h
+        J = self.F0 + self.G @ self.feedback(xi)
+        Kq, Kv = self.layout.gains(xi, self.stance)
+        s, sd = self._stride_ramp()
+        g = self.G @ (Kq * s[..., None, None] + Kv * sd[..., None, None])  # (N, 4, nx, ne)
+        I, V = np.eye(nx), np.zeros((nx, Kq.shape[1]))
+        for k in range(self.phase.steps):
+            K1, K2, K3, K4 = _tangent_stages(J[k], h, I)
+            V = (I + h / 6 * (K1 + 2 * K2 + 2 * K3 + K4)) @ V + h / 6 * sum(
+                w * L for w, L in zip((1, 2, 2, 1), _input_stages(J[k], g[k], h), strict=True))
+        return self.projection @ V
 
     # -- closed-loop feedback matrices -------------------------------------------------
     def correction(self, xi: np.ndarray) -> np.ndarray:
@@ -369,9 +413,11 @@ class StancePhase:
             raise FlowDiverged(f"the {self.stance}-stance flow diverged (non-finite state before the guard)")
         xr = self.phase.nodes[:, N - 1]
 
+        w_last = w[N - 1] if N - 1 < len(w) else none  # the stride feedback acts to the guard
+
         def last(tau):  # the reference's stage points of a step of length tau
             zr = np.array(rk4(lambda xs, _: self.ff(xs), xr, tau)[1])
-            return self._step(x, tau, zr, U[N - 1], none)
+            return self._step(x, tau, zr, U[N - 1], w_last)
 
         height = lambda tau: float(self.guard(last(tau))[0]) - ground  # noqa: E731
         lo, hi = 0.2 * h, 1.5 * h

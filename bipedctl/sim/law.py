@@ -10,6 +10,7 @@ from scipy.interpolate import BPoly
 from bipedctl.control.correction import correction_span, offsets
 from bipedctl.control.guard import ground_force_affine, guarded
 from bipedctl.control.layout import ControllerLayout
+from bipedctl.control.stride import ramp, start_signals
 from bipedctl.gait.flow import bezier
 from bipedctl.gait.orbit import Orbit
 from bipedctl.model.robot import RobotModel
@@ -126,6 +127,15 @@ class PhaseLaw:
             ec, edc = offsets(*errors(*sig0), sig[2] - sig0[2], sig[3], sig0[3],
                               correction_span(frac, ph.law.theta_range),
                               clip=lambda s, lo, hi: cs.fmin(cs.fmax(s, lo), hi))
+        M = layout.stride.get(stance)
+        if M is not None and np.any(M):  # the stride feedback's offsets (bipedctl.control.stride)
+            sig0 = measured(x0)
+            z, start = start_signals(model), ph.nodes[:, 0]
+            dz = z(x0[:n], x0[n:]) - z(cs.DM(start[:n]), cs.DM(start[n:]))
+            span = ph.law.theta_range[1] - ph.law.theta_range[0]
+            s, ds = ramp((sig[2] - sig0[2]) / span, clip=lambda v, lo, hi: cs.fmin(cs.fmax(v, lo), hi))
+            shift = cs.DM(M) @ dz
+            ec, edc = ec + s * shift, edc + ds * sig[3] / span * shift
         # u(x, x₀): x₀ the state the phase started in (any state of the orbit's phase start
         # when the correction is off or the phase began before the walk did)
         self.fn = cs.Function(f"law_{stance}", [x, x0], [law_c(*sig, ec, edc)], ["x", "x0"], ["u"])
