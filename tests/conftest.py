@@ -122,3 +122,27 @@ def check_jacobians():
         return DP
 
     return check
+
+
+@pytest.fixture
+def check_simulator_linearization():
+    """check(plant, orbit, model): the rigid simulator's nonlinear law, differenced over one
+    stride from x*, has the production map's three leading |λ|. The map's RK4 grid differs
+    from the adaptive simulator by ~1e-4 of A (README; another machine's rounding of the gait
+    moved the leading |λ| 2.2e-4); a missing term of the law changes them by percents."""
+    from bipedctl.sim.rigid import RigidSimulator
+
+    def check(plant, orbit, model):
+        lay = plant.layout
+        sim = RigidSimulator(model, orbit, lay, lay.xi0, rtol=1e-11)
+        xs, eps, U = orbit.x_star, 1e-5, plant.chart
+
+        def ret(x):
+            return sim.run(x, steps=2).samples[-1]
+
+        A_sim = U.T @ np.column_stack([(ret(xs + eps * u) - ret(xs - eps * u)) / (2 * eps) for u in U.T])
+        lam_sim = np.sort(np.abs(np.linalg.eigvals(A_sim)))[::-1]
+        lam_map = np.sort(np.abs(np.linalg.eigvals(plant(lay.xi0).A)))[::-1]
+        np.testing.assert_allclose(lam_sim[:3], lam_map[:3], rtol=5e-4, atol=5e-4 * lam_map[0])
+
+    return check

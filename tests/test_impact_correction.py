@@ -14,7 +14,6 @@ from bipedctl.control.correction import blend
 from bipedctl.control.layout import ControllerLayout, load_controller
 from bipedctl.poincare import PoincarePlant
 from bipedctl.sim.law import PhaseLaw
-from bipedctl.sim.rigid import RigidSimulator
 
 FRACTION = 0.3
 
@@ -53,22 +52,9 @@ def test_orbit_invariant_and_jacobians_exact(plant, orbit, rng, check_jacobians)
     assert np.abs(U.T @ (plain.full_jacobians(xi)[0] - DP) @ U).max() > 1e-2 * np.abs(U.T @ DP @ U).max()
 
 
-def test_simulator_law_linearizes_to_the_production_map(plant, orbit, study):
+def test_simulator_law_linearizes_to_the_production_map(plant, orbit, study, check_simulator_linearization):
     """The rigid simulator's nonlinear corrected law has the production map's eigenvalues."""
-    lay = plant.layout
-    sim = RigidSimulator(study.model, orbit, lay, lay.xi0, rtol=1e-11)
-    xs, eps, U = orbit.x_star, 1e-5, plant.chart
-
-    def ret(x):
-        return sim.run(x, steps=2).samples[-1]
-
-    A_sim = U.T @ np.column_stack([(ret(xs + eps * u) - ret(xs - eps * u)) / (2 * eps) for u in U.T])
-    lam_sim = np.sort(np.abs(np.linalg.eigvals(A_sim)))[::-1]
-    lam_map = np.sort(np.abs(np.linalg.eigvals(plant(lay.xi0).A)))[::-1]
-    # the production map's RK4 grid differs from the adaptive simulator by ~1e-4 of A (README); a
-    # gait optimized on another machine's rounding moved the leading |λ| to 2.2e-4 off. A missing
-    # term of the correction changes the eigenvalues by percents
-    np.testing.assert_allclose(lam_sim[:3], lam_map[:3], rtol=5e-4, atol=5e-4 * lam_map[0])
+    check_simulator_linearization(plant, orbit, study.model)
 
 
 def test_a_phase_starts_without_feedback_torque(study, orbit, layout, rng):

@@ -16,7 +16,6 @@ from bipedctl.control.layout import ControllerLayout, controller_yaml, load_cont
 from bipedctl.control.stride import ramp
 from bipedctl.poincare import PoincarePlant
 from bipedctl.sim.law import PhaseLaw
-from bipedctl.sim.rigid import RigidSimulator
 
 
 def random_stride(layout, rng, size=0.05):
@@ -102,18 +101,9 @@ def test_phase_map_is_affine_in_the_stride_matrix(plant, orbit, study, rng):
         assert np.abs(pred - D1).max() < 1e-9 * np.abs(D1).max()
 
 
-def test_simulator_law_linearizes_to_the_production_map(plant, orbit, study):
-    lay = plant.layout
-    sim = RigidSimulator(study.model, orbit, lay, lay.xi0, rtol=1e-11)
-    xs, eps, U = orbit.x_star, 1e-5, plant.chart
-
-    def ret(x):
-        return sim.run(x, steps=2).samples[-1]
-
-    A_sim = U.T @ np.column_stack([(ret(xs + eps * u) - ret(xs - eps * u)) / (2 * eps) for u in U.T])
-    lam_sim = np.sort(np.abs(np.linalg.eigvals(A_sim)))[::-1]
-    lam_map = np.sort(np.abs(np.linalg.eigvals(plant(lay.xi0).A)))[::-1]
-    np.testing.assert_allclose(lam_sim[:3], lam_map[:3], rtol=5e-4, atol=5e-4 * lam_map[0])
+def test_simulator_law_linearizes_to_the_production_map(plant, orbit, study, check_simulator_linearization):
+    """The rigid simulator's nonlinear law with stride feedback has the production map's eigenvalues."""
+    check_simulator_linearization(plant, orbit, study.model)
 
 
 def test_a_phase_starts_without_the_stride_torque(study, orbit, layout, rng):
