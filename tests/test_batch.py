@@ -37,7 +37,7 @@ def test_planar_batch_runs_designs_sweep_and_dependent_walks(planar_batch):
     out, res = planar_batch
     assert res.exit_code == 0, res.output
     rows = {r["name"]: r for r in _summary(out)["runs"]}
-    assert list(rows) == ["exp-w0.1", "exp-w0.5", "h2", "walk-w0.1", "walk-w0.5"]
+    assert list(rows) == ["exp-w0.1", "exp-w0.5", "h2", "stride", "walk-w0.1", "walk-w0.5"]
     assert all(r["status"] == "completed" and r["ok"] for r in rows.values())
     # the sweep reached the study: each exp design ran with its own w
     for w in (0.1, 0.5):
@@ -52,6 +52,11 @@ def test_planar_batch_runs_designs_sweep_and_dependent_walks(planar_batch):
         assert walk["controller"]["file"].endswith(f"exp-w{w}/controller.yaml")
         assert len(walk["monte_carlo"]["controller"]["trials"]) == 2
     assert rows["h2"]["expectations"][0]["held"] and rows["h2"]["result"]["iterations"] >= 1
+    # stride feedback started from the H2 design's controller and wrote its M
+    stride = yaml.safe_load((out / "stride" / "controller.yaml").read_text())
+    assert stride["stride_feedback"] and stride["subsystems"]["human"]["phases"]["R"]["H"] == \
+        yaml.safe_load((out / "h2" / "controller.yaml").read_text())["subsystems"]["human"]["phases"]["R"]["H"]
+    assert rows["stride"]["result"]["h2_norm.final"] < rows["stride"]["result"]["h2_norm.initial"]
     assert "| exp-w0.1 | design exp | completed |" in (out / "summary.md").read_text()
 
 
@@ -78,13 +83,14 @@ def test_a_killed_batch_resumes_without_redoing_completed_runs(planar_batch, tmp
     res = runner.invoke(app, ["batch", str(PLANAR), "--out", str(copy)])
     assert res.exit_code == 0, res.output
     cached = {r["name"]: r["cached"] for r in _summary(copy)["runs"]}
-    assert cached == {"exp-w0.1": True, "exp-w0.5": True, "h2": True, "walk-w0.1": True, "walk-w0.5": False}
+    assert cached == {"exp-w0.1": True, "exp-w0.5": True, "h2": True, "stride": True, "walk-w0.1": True,
+                      "walk-w0.5": False}
 
 
 def test_monte_carlo_through_the_batch_matches_simulate_trials(planar_batch, tmp_path):
     out, _ = planar_batch
     direct = tmp_path / "direct"
-    opts = yaml.safe_load(PLANAR.read_text())["runs"][2]["options"]
+    opts = next(r for r in yaml.safe_load(PLANAR.read_text())["runs"] if r["name"] == "walk")["options"]
     res = runner.invoke(app, ["simulate", str(STUDY), "--controller", str(out / "exp-w0.5" / "controller.yaml"),
                               "--steps", str(opts["steps"]), "--trials", str(opts["trials"]),
                               "--perturb", str(opts["perturb"]), "--out", str(direct)])
@@ -136,6 +142,8 @@ def test_a_real_scheduler_address_runs_the_batch(tmp_path, cache):
     ([{"name": "a", "command": "simulate", "study": str(STUDY), "options": {"stepz": 3}}], "stepz"),
     ([{"name": "a", "command": "analyze", "study": str(STUDY), "expect": ["rho is small"]}], "path op number"),
     ([{"name": "a", "command": "design h2", "study": str(STUDY)}], "from"),
+    ([{"name": "a", "command": "design stride", "study": str(STUDY)}], "from"),
+    ([{"name": "a", "command": "analyze", "study": str(STUDY), "from": "b"}], "only design h2 and design stride"),
     ([{"name": "a", "command": "design exp", "study": str(STUDY), "controller": "b"},
       {"name": "b", "command": "design exp", "study": str(STUDY), "controller": "a"}], "cycle"),
     ([{"name": "a", "command": "analyze"}, {"name": "a", "command": "analyze"}], "two runs"),

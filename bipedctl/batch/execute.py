@@ -33,6 +33,7 @@ HEADLINES = {
     "analyze": ("initial.spectral_radius", "initial.h2_norm", "fixed_point_residual"),
     "design exp": ("status", "initial.spectral_radius", "final.spectral_radius", "final.h2_norm", "iterations"),
     "design h2": ("status", "initial.h2_norm", "final.h2_norm", "final.spectral_radius", "iterations"),
+    "design stride": ("status", "h2_norm.initial", "h2_norm.final", "spectral_radius.final", "iterations"),
     "simulate": ("fall_rate", "controller.steps_completed", "controller.reason", "controller.decay_rate"),
     "robustness": ("worst_fall_rate", "wall_seconds"),
 }
@@ -118,6 +119,8 @@ def _call(run: Run, out: Path, folder: Path, paths: dict[str, Path]) -> int:
         "analyze": lambda: analyze.analyze.__wrapped__(study=study, controller=controller("controller"), out=folder),
         "design exp": lambda: design.exp.__wrapped__(study=study, out=folder, controller=controller("controller")),
         "design h2": lambda: design.h2.__wrapped__(study=study, out=folder, from_=out / refs["from_run"]),
+        "design stride": lambda: design.stride.__wrapped__(study=study, out=folder, from_=out / refs["from_run"],
+                                                           **opts),
         "simulate": lambda: simulate.simulate.__wrapped__(
             study=study, controller=controller("controller"), compare=compare[0] if compare else None,
             out=folder, **{k: Path(v) if k == "contact" else v for k, v in opts.items()}),

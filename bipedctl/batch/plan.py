@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from bipedctl import __version__
-from bipedctl.config.batch import LINKED, BatchSpec, RunSpec
+from bipedctl.config.batch import DESIGNS, LINKED, BatchSpec, RunSpec
 from bipedctl.config.controller import ControllerSpec
 from bipedctl.config.errors import ConfigError
 from bipedctl.config.gait import GaitSpec
@@ -22,7 +22,8 @@ from bipedctl.config.loader import config_path, load_spec, read_yaml, validate
 from bipedctl.config.study import StudySpec
 
 DOCUMENT = {"gait": "report.json", "analyze": "report.json", "design exp": "report.json",
-            "design h2": "report.json", "simulate": "summary.json", "robustness": "robustness.json"}
+            "design h2": "report.json", "design stride": "report.json", "simulate": "summary.json",
+            "robustness": "robustness.json"}
 STUDY_PATHS = ("robot", "gait", "controller", "orbit")
 OPTION_FILES = ("contact", "grid")
 
@@ -176,9 +177,9 @@ def _concrete(r: RunSpec, name: str, up_suffix: str, point: dict, names: dict, l
     if r.gait:
         refs["gait_file"] = str((root / r.gait).resolve())
     for k in ("controller_run", "from_run"):
-        if k in refs and done[refs[k]].command not in ("design exp", "design h2"):
+        if k in refs and done[refs[k]].command not in DESIGNS:
             raise ConfigError(where, k.split("_")[0], f"run {refs[k]!r} is a {done[refs[k]].command}, not a design")
-    if "from_run" in refs and done[refs["from_run"]].command != "design exp":
+    if "from_run" in refs and r.command == "design h2" and done[refs["from_run"]].command != "design exp":
         raise ConfigError(where, "from", f"run {refs['from_run']!r} is not an exp design")
     options = {k: str((root / v).resolve()) if k in OPTION_FILES else v for k, v in r.options.items()}
     for k in OPTION_FILES:

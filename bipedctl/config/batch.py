@@ -8,13 +8,15 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-COMMANDS = ("gait", "analyze", "design exp", "design h2", "simulate", "robustness")
+COMMANDS = ("gait", "analyze", "design exp", "design h2", "design stride", "simulate", "robustness")
+DESIGNS = ("design exp", "design h2", "design stride")  # the runs that write a controller.yaml
 # command options a run may set, with their types (the CLI's options of the same name)
 OPTIONS: dict[str, dict[str, type | tuple]] = {
     "gait": {},
     "analyze": {},
     "design exp": {},
     "design h2": {},
+    "design stride": {"iterations": int, "max_rho": float},
     "simulate": {"model": str, "contact": str, "steps": int, "perturb": float, "disturbance": float,
                  "seed": int, "trials": int, "max_fall_rate": float},
     "robustness": {"grid": str, "trials": int, "steps": int, "max_fall_rate": float},
@@ -33,13 +35,13 @@ class RunSpec(Strict):
     """One run: a command on a study, optionally swept over study fields."""
 
     name: str = Field(pattern=NAME)
-    command: Literal["gait", "analyze", "design exp", "design h2", "simulate", "robustness"]
+    command: Literal["gait", "analyze", "design exp", "design h2", "design stride", "simulate", "robustness"]
     study: str | None = None  # relative to the batch file; default: the shipped 3D study
     gait: str | None = None  # `gait` only: a gait file instead of the study's
     # a run name (its design's controller.yaml) or a controller file
     controller: str | None = None
     compare: list[str] = []  # simulate / robustness: more controllers (run names or files)
-    from_: str | None = Field(None, alias="from")  # design h2: the exp run it starts from
+    from_: str | None = Field(None, alias="from")  # design h2 / stride: the design run it starts from
     set: dict[str, Any] = {}  # fixed overrides of study fields ("exp.w", "controller.kp", "gait.speed")
     sweep: dict[str, list[Any]] = {}  # one run per point of the grid (Cartesian product)
     options: dict[str, Any] = {}  # command options (OPTIONS)
@@ -78,8 +80,10 @@ class BatchSpec(Strict):
                     errs.append((f"{where}.expect[{k}]", "expected 'path op number', op one of < <= > >= == !="))
             if r.command == "design h2" and not r.from_:
                 errs.append((f"{where}.from", "design h2 starts from an exp run: give its name"))
-            if r.from_ and r.command != "design h2":
-                errs.append((f"{where}.from", "only design h2 starts from another run"))
+            if r.command == "design stride" and not r.from_:
+                errs.append((f"{where}.from", "design stride starts from a design run: give its name"))
+            if r.from_ and r.command not in ("design h2", "design stride"):
+                errs.append((f"{where}.from", "only design h2 and design stride start from another run"))
             if r.gait and r.command != "gait":
                 errs.append((f"{where}.gait", "only the gait command takes a gait file"))
             if r.compare and r.command not in ("simulate", "robustness"):
