@@ -20,8 +20,8 @@ from (w, η) to the post-impact states, rates weighted by the robot's time √(L
     J(M) = tr(W P_a W) + tr(W P_b W),   P_a = F P_a Fᵀ + H_R Q_b H_Rᵀ + Q_a,   F = H_R H_L,
     P_b = H_L P_a H_Lᵀ + Q_b,   Q_a = Q^a_w + G_R Σ_R G_Rᵀ,   Q_b = Q^b_w + G_L Σ_L G_Lᵀ.
 
-F has the stride map's eigenvalues (and zeros), so ρ(F) = ρ(A); a step that leaves
-ρ(F) < ``max_rho`` is penalized (its gradient exact from F's dominant eigenvectors). The η
+F has the stride map's eigenvalues (and zeros), so ρ(F) = ρ(A); ρ(F) beyond ``max_rho`` is
+penalized (the penalty's gradient exact from F's dominant eigenvectors). The η
 term is what keeps M modest: without it the rigid figures alone drive M to where the soft
 ground's start-state errors make the walk diverge.
 """
@@ -35,6 +35,7 @@ import casadi as cs
 import numpy as np
 from scipy.optimize import minimize
 
+from bipedctl.bmi.direct import radius_gradient
 from bipedctl.poincare.stride import PoincarePlant
 
 STANCES = ("R", "L")
@@ -108,9 +109,11 @@ class StrideProblem:
         Wd = cs.DM(np.diag(w))
         cost = cs.trace(Wd @ Pa @ Wd) + cs.trace(Wd @ Pb @ Wd)
         G_rho = cs.MX.sym("G_rho", nx, nx)  # ∂ρ/∂F at the current F: ρ's gradient is ⟨G_rho, ∂F/∂p⟩
-        self._f = cs.Function("stride_h2", [p, G_rho], [cost, cs.gradient(cost, p), F,
+        self._map = cs.Function("stride_map", [p], [F])
+        self._f = cs.Function("stride_h2", [p, G_rho], [cost, cs.gradient(cost, p),
                                                         cs.gradient(cs.sum2(cs.sum1(G_rho * F)), p)])
         self.size, self.nx = 2 * len(self.index), nx
+        self._unit = np.eye(nx * nx).reshape(nx * nx, nx, nx)
 
     def _matrix(self, p, shape) -> cs.MX:
         flat = cs.MX(int(np.prod(shape)), 1)
@@ -131,15 +134,9 @@ class StrideProblem:
 
     def evaluate(self, p: np.ndarray) -> tuple[float, np.ndarray, float, np.ndarray]:
         """(J, ∂J/∂p, ρ(F), ∂ρ/∂p) at p."""
-        _, _, F, _ = self._f(p, np.zeros((self.nx, self.nx)))
-        F = np.array(F)
-        lam, vr = np.linalg.eig(F)
-        k = int(np.argmax(abs(lam)))
-        vl = np.linalg.eig(F.T)[1][:, int(np.argmin(abs(np.linalg.eigvals(F.T) - lam[k])))]
-        # dρ = Re(conj(λ)/|λ| · uᵀ dF v / (uᵀ v)), u a left eigenvector (uᵀ F = λ uᵀ)
-        G = np.real(np.conj(lam[k]) / abs(lam[k]) * np.outer(vl, vr[:, k]) / (vl @ vr[:, k]))
-        cost, grad, _, grad_rho = self._f(p, G)
-        return float(cost), np.array(grad).ravel(), float(abs(lam[k])), np.array(grad_rho).ravel()
+        rho, g = radius_gradient(np.array(self._map(p)), self._unit)  # ∂ρ/∂F_ij: unit matrices as dA
+        cost, grad, grad_rho = self._f(p, g.reshape(self.nx, self.nx))
+        return float(cost), np.array(grad).ravel(), rho, np.array(grad_rho).ravel()
 
 
 def design_stride(problem: StrideProblem, max_rho: float = 0.9, iterations: int = 100,
@@ -155,16 +152,22 @@ def design_stride(problem: StrideProblem, max_rho: float = 0.9, iterations: int 
     count = [0]
     history: list[dict] = []
 
+    seen: dict[bytes, tuple[float, float]] = {}  # (J, ρ) of the points evaluated, for the records
+
     def fun(p):
         count[0] += 1
         cost, grad, rho, grad_rho = problem.evaluate(p)
+        seen[p.tobytes()] = (cost, rho)
         excess = max(0.0, rho - max_rho)
         if not np.isfinite(cost) or rho >= 1:  # no H2 norm beyond ρ = 1: a wall the line search backs off
             return 1e6 * cost0 * (1 + rho), 1e6 * cost0 * grad_rho
         return cost + weight * excess ** 2, grad + 2 * weight * excess * grad_rho
 
+    def figures(p) -> tuple[float, float]:
+        return seen.get(p.tobytes()) or problem.evaluate(p)[::2]
+
     def callback(p):
-        cost, _, rho, _ = problem.evaluate(p)
+        cost, rho = figures(p)
         rec = {"iteration": len(history) + 1, "cost": cost, "h2_norm": float(np.sqrt(cost)),
                "spectral_radius": rho, "max_entry": float(np.abs(p).max())}
         history.append(rec)
@@ -172,6 +175,6 @@ def design_stride(problem: StrideProblem, max_rho: float = 0.9, iterations: int 
             on_iteration(rec)
 
     res = minimize(fun, p0, jac=True, method="BFGS", callback=callback, options={"maxiter": iterations})
-    cost, _, rho, _ = problem.evaluate(res.x)
+    cost, rho = figures(res.x)
     return StrideResult(problem.matrices(res.x), (cost0, cost), (rho0, rho), int(res.nit), count[0],
                         str(res.message), time.perf_counter() - t0, history)

@@ -63,6 +63,11 @@ def _taylor_extended(sp, grid: np.ndarray, lo: float, hi: float) -> np.ndarray:
     return out
 
 
+def _clip(v, lo, hi):
+    """np.clip for CasADi expressions (the blends of the correction and the stride feedback)."""
+    return cs.fmin(cs.fmax(v, lo), hi)
+
+
 class PhaseLaw:
     """u(x) of one stance phase as one CasADi function: q_d(θ), ψ_d(θ) (and, for state
     feedback, q̇_d(θ), ψ̇_d(θ)) are cubic B-splines (casadi ``interpolant``, differentiated
@@ -126,14 +131,14 @@ class PhaseLaw:
             sig0 = measured(x0)
             ec, edc = offsets(*errors(*sig0), sig[2] - sig0[2], sig[3], sig0[3],
                               correction_span(frac, ph.law.theta_range),
-                              clip=lambda s, lo, hi: cs.fmin(cs.fmax(s, lo), hi))
+                              clip=_clip)
         M = layout.stride.get(stance)
         if M is not None and np.any(M):  # the stride feedback's offsets (bipedctl.control.stride)
             sig0 = measured(x0)
             z, start = start_signals(model), ph.nodes[:, 0]
             dz = z(x0[:n], x0[n:]) - z(cs.DM(start[:n]), cs.DM(start[n:]))
             span = ph.law.theta_range[1] - ph.law.theta_range[0]
-            s, ds = ramp((sig[2] - sig0[2]) / span, clip=lambda v, lo, hi: cs.fmin(cs.fmax(v, lo), hi))
+            s, ds = ramp((sig[2] - sig0[2]) / span, clip=_clip)
             shift = cs.DM(M) @ dz
             ec, edc = ec + s * shift, edc + ds * sig[3] / span * shift
         # u(x, x₀): x₀ the state the phase started in (any state of the orbit's phase start
