@@ -184,3 +184,18 @@ def test_design_stride_cli(tmp_path, planar_design, study):
     r = CliRunner().invoke(app, ["design", "stride", study_file, "--from", str(bad), "--out", str(tmp_path / "x")])
     assert r.exit_code == 2 and "no designed controller" in r.output
     assert not (tmp_path / "x").exists()
+
+
+def test_a_bad_stride_block_exits_2_before_any_work(study, tmp_path):
+    spec = yaml.safe_load(controller_yaml(study.layout.with_stride(
+        {s: np.zeros(study.layout.stride_shape()) for s in ("R", "L")}), study.layout.xi0))
+    spec["subsystems"]["prosthesis"]["phases"]["L"]["stride"] = [[0.0] * 3]
+    src = tmp_path / "bad"
+    src.mkdir()
+    (src / "controller.yaml").write_text(yaml.safe_dump(spec))
+    out = tmp_path / "out"
+    r = CliRunner().invoke(app, ["design", "stride", str(study.paths["study"]), "--from", str(src),
+                                 "--out", str(out)])
+    assert r.exit_code == 2, r.output
+    assert "subsystems.prosthesis.phases.L.stride" in r.output and "Traceback" not in r.output
+    assert not out.exists()
