@@ -125,6 +125,27 @@ def check_jacobians():
 
 
 @pytest.fixture
+def check_law_option(check_jacobians):
+    """check(plant, orbit, rng, plain): with a law option on (the plant's layout), the orbit
+    stays invariant at a random ξ, the map's Jacobians and ξ-sensitivities are exact
+    (check_jacobians), and the Jacobian differs from the ``plain`` layout's (the option is in
+    the map, not ignored)."""
+    from bipedctl.poincare import PoincarePlant
+
+    def check(plant, orbit, rng, plain):
+        lay = plant.layout
+        xi = lay.xi0 + 0.3 * rng.normal(size=lay.xi0.shape)
+        xs = orbit.x_star
+        assert np.abs(plant.stride(xs, xi) - xs).max() < 1e-7
+        DP = check_jacobians(plant, orbit, xi, rng)
+        other = PoincarePlant(plant.model, orbit, plain).full_jacobians(xi)[0]
+        U = plant.chart
+        assert np.abs(U.T @ (other - DP) @ U).max() > 1e-2 * np.abs(U.T @ DP @ U).max()
+
+    return check
+
+
+@pytest.fixture
 def check_simulator_linearization():
     """check(plant, orbit, model): the rigid simulator's nonlinear law, differenced over one
     stride from x*, has the production map's three leading |λ|. The map's RK4 grid differs

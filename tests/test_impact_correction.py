@@ -38,18 +38,10 @@ def test_blend_is_c2_and_goes_from_one_to_zero():
         assert abs(blend(end + h)[1]) < 1e-6 and abs(blend(end - h)[1]) < 1e-6
 
 
-def test_orbit_invariant_and_jacobians_exact(plant, orbit, rng, check_jacobians):
-    lay = plant.layout
-    xi = lay.xi0 + 0.3 * rng.normal(size=lay.xi0.shape)
-    xs = orbit.x_star
-    assert np.abs(plant.stride(xs, xi) - xs).max() < 1e-7
+def test_orbit_invariant_and_jacobians_exact(plant, orbit, rng, check_law_option):
     assert all(len(ph.Ec) > 0 for ph in plant.phases.values())
-    DP = check_jacobians(plant, orbit, xi, rng)
-    # without the correction's terms the Jacobian would be a different one
-    plain = PoincarePlant(plant.model, orbit, ControllerLayout.build(plant.model, lay.spec.model_copy(
+    check_law_option(plant, orbit, rng, ControllerLayout.build(plant.model, plant.layout.spec.model_copy(
         update={"impact_correction": None})))
-    U = plant.chart
-    assert np.abs(U.T @ (plain.full_jacobians(xi)[0] - DP) @ U).max() > 1e-2 * np.abs(U.T @ DP @ U).max()
 
 
 def test_simulator_law_linearizes_to_the_production_map(plant, orbit, study, check_simulator_linearization):
@@ -92,11 +84,12 @@ def test_correction_needs_the_output_family_and_a_fraction_below_one(tmp_path):
         load_controller(bad)
 
 
-def test_a_soft_stance_switch_starts_the_correction_at_the_rigid_post_impact_state(study, orbit, layout):
-    """The soft simulators switch mid-touchdown, at rates near the pre-impact ones; the phase's
-    x₀ is the rigid impact of the switch state (sim.law.switch_starts). From a pre-impact state
-    of the orbit that is the orbit's own post-impact start, and the corrected law's compliant
-    stride from x* stays near x*, where the raw switch state as x₀ blows up."""
+def test_a_soft_stance_switch_starts_the_phase_at_the_rigid_impact_of_the_touchdown(study, orbit, layout):
+    """The soft simulators switch mid-touchdown, with half the weight on the new foot; the
+    phase's x₀ is the rigid impact of x⁻, the state where the swing foot came down through
+    the ground (sim.switching.TouchdownWatch, sim.law.switch_starts). The impact of an
+    orbit's pre-impact state is the orbit's post-impact start, so from x* the first x₀ is
+    exactly the orbit's; the next x⁻ of the compliant stride is near the orbit's end."""
     from bipedctl.sim.compliant import CompliantSimulator
     from bipedctl.sim.law import switch_starts
 
@@ -105,8 +98,9 @@ def test_a_soft_stance_switch_starts_the_correction_at_the_rigid_post_impact_sta
     np.testing.assert_allclose(np.array(starts["L"](orbit.phase("L").nodes[:, -1])).ravel(),
                                orbit.phase("R").nodes[:, 0], atol=1e-9)
     sim = CompliantSimulator(study.model, orbit, layout, layout.xi0)
-    y = sim.next_touchdown(orbit.x_star)
-    assert y is not None and np.linalg.norm(y - orbit.x_star) < 0.6  # measured 0.24
-    sim.switch_starts = {s: (lambda x: [x]) for s in starts}  # the raw switch state: 7.5 away
-    y_raw = sim.next_touchdown(orbit.x_star)
-    assert y_raw is None or np.linalg.norm(y_raw - orbit.x_star) > 2.0
+    seen = []
+    sim.switch_starts = {s: (lambda x, f=f: seen.append(np.array(x)) or [f(x)]) for s, f in starts.items()}
+    assert sim.next_touchdown(orbit.x_star) is not None
+    assert len(seen) == 2
+    np.testing.assert_allclose(seen[0], orbit.x_star, atol=1e-12)  # the walk starts at a touchdown
+    assert np.linalg.norm(seen[1] - orbit.phase("L").nodes[:, -1]) < 0.3  # measured 0.25

@@ -15,7 +15,7 @@ from bipedctl.cli.study import Study
 from bipedctl.config.contact import MujocoContactSpec
 from bipedctl.config.loader import config_path
 from bipedctl.model.mjcf import FOOT_GEOM, BaseMap, to_mjcf, uses_free_joint
-from bipedctl.sim.switching import DIVERGED, HIP_TOO_LOW, NO_SWITCH, StanceSwitching
+from bipedctl.sim.switching import DIVERGED, HIP_TOO_LOW, NO_SWITCH, StanceSwitching, TouchdownWatch
 
 mujoco = pytest.importorskip("mujoco")
 runner = CliRunner()
@@ -90,6 +90,45 @@ def test_stance_switching_rules():
     assert sw.section_index(np.array([[0.05, 0.1, 0.2], [0, 0, 0]])) == 1 and sw.sampled
     assert sw.section_index(np.array([[0.3], [0]])) is None  # once per left stance
     assert sw.scan(np.array([1.9]), np.array([[0.0], [700]]), np.array([0.9])) == (0, NO_SWITCH)
+
+
+def test_touchdown_watch_keeps_the_last_contact_free_state_extrapolated_to_the_ground():
+    """x⁻ of a step (the soft simulators' impact state): the last downward crossing of the
+    ground after 0.4 T, extrapolated from the two samples above it (not interpolated with the
+    sample below, which carries the contact's impulse); the switch state when none was seen."""
+    w = TouchdownWatch(min_interval=0.2, touchdown=np.array([9.0, 9.0]))
+    assert np.array_equal(w.switch(0.0, np.zeros(2)), [9.0, 9.0])  # the walk's own start
+    w.see(0.1, 0.01, np.array([0.0, 0.0]))
+    w.see(0.15, -0.001, np.array([1.0, 0.0]))  # a scuff 0.15 s after the switch: not a touchdown
+    assert w.touchdown is None
+    for t, h, x in ((0.3, 0.02, [2.0, 1.0]), (0.4, 0.01, [3.0, 2.0]), (0.5, -0.005, [7.0, 0.0])):
+        w.see(t, h, np.array(x))
+    np.testing.assert_allclose(w.touchdown, [4.0, 3.0])  # one sample on from (3, 2), at h = 0
+    w.see(0.6, 0.004, np.array([5.0, 5.0]))  # a bounce, and down again: the last crossing wins
+    w.see(0.7, -0.004, np.array([6.0, 6.0]))
+    np.testing.assert_allclose(w.touchdown, [5.0, 5.0])  # only one sample above: no extrapolation
+    np.testing.assert_allclose(w.switch(0.8, np.zeros(2)), [5.0, 5.0])
+    assert w.touchdown is None
+    np.testing.assert_allclose(w.switch(0.9, np.ones(2)), [1.0, 1.0])  # none seen: the switch state
+
+
+def test_mujoco_phases_start_at_the_rigid_impact_of_the_touchdown(study, orbit):
+    """From x* the first phase's x₀ is the orbit's own post-impact start, and on stiff contact
+    the next touchdown state is near the orbit's end of step (the planar robot)."""
+    from bipedctl.sim.law import switch_starts
+    from bipedctl.sim.mujoco_sim import MujocoSimulator
+
+    c = MujocoContactSpec(time_constant=0.001, foot_radius=0.001, timestep=1e-4, control_period=2.5e-4)
+    sim = MujocoSimulator(study.model, orbit, study.layout, study.layout.xi0, c)
+    seen = []
+    sim.switch_starts = {s: (lambda x, f=f: seen.append(np.array(x)) or [f(x)])
+                         for s, f in switch_starts(study.model).items()}
+    r = sim.run(steps=3)
+    assert not r.fell and len(seen) == 3
+    np.testing.assert_allclose(seen[0], orbit.x_star, atol=1e-12)
+    gap = np.linalg.norm(seen[1] - orbit.phase("L").nodes[:, -1])
+    print("x⁻ of step 2 off the orbit's end:", gap)
+    assert gap < 0.1
 
 
 @pytest.fixture(scope="module")

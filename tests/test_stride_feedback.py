@@ -11,6 +11,7 @@ from typer.testing import CliRunner
 
 from bipedctl.bmi.stride import StrideNoise, StrideProblem, design_stride
 from bipedctl.cli.main import app
+from bipedctl.cli.study import Study
 from bipedctl.config.errors import ConfigError
 from bipedctl.control.layout import ControllerLayout, controller_yaml, load_controller
 from bipedctl.control.stride import ramp
@@ -75,17 +76,11 @@ def test_bad_stride_blocks_are_config_errors(study, tmp_path):
         load_controller(path)
 
 
-def test_orbit_invariant_and_jacobians_exact(plant, orbit, rng, check_jacobians):
-    lay = plant.layout
-    xi = lay.xi0 + 0.3 * rng.normal(size=lay.xi0.shape)
-    xs = orbit.x_star
-    assert np.abs(plant.stride(xs, xi) - xs).max() < 1e-7
-    DP = check_jacobians(plant, orbit, xi, rng)
-    plain = PoincarePlant(plant.model, orbit, ControllerLayout.build(plant.model, lay.spec.model_copy(
+def test_orbit_invariant_and_jacobians_exact(plant, orbit, rng, check_law_option):
+    spec = plant.layout.spec
+    check_law_option(plant, orbit, rng, ControllerLayout.build(plant.model, spec.model_copy(
         update={"stride_feedback": False, "subsystems": {k: v.model_copy(update={"phases": {}})
-                                                         for k, v in lay.spec.subsystems.items()}})))
-    U = plant.chart
-    assert np.abs(U.T @ (plain.full_jacobians(xi)[0] - DP) @ U).max() > 1e-2 * np.abs(U.T @ DP @ U).max()
+                                                         for k, v in spec.subsystems.items()}})))
 
 
 def test_phase_map_is_affine_in_the_stride_matrix(plant, orbit, study, rng):
@@ -163,13 +158,19 @@ def test_stage_lowers_the_figure_within_the_margin(study, orbit, planar_design):
     assert np.isclose(max(abs(np.linalg.eigvals(final.A))), res.spectral_radius[1], rtol=1e-6)
 
 
-def test_design_stride_cli(tmp_path, planar_design, study):
-    """`design stride --from DIR` writes a controller with stride blocks and a report; a
-    missing folder is a clear error with exit 2 and no output."""
+def _designed(tmp_path, planar_design, study):
+    """A design folder with the planar exp design (ρ < 0.8) for `design stride --from`."""
     src = tmp_path / "exp"
     src.mkdir()
     res = planar_design(0.8, 10)
     (src / "controller.yaml").write_text(controller_yaml(study.layout, res.xi))
+    return src, res
+
+
+def test_design_stride_cli(tmp_path, planar_design, study):
+    """`design stride --from DIR` writes a controller with stride blocks and a report; a
+    missing folder is a clear error with exit 2 and no output."""
+    src, res = _designed(tmp_path, planar_design, study)
     study_file = str(study.paths["study"])
     out = tmp_path / "stride"
     r = CliRunner().invoke(app, ["design", "stride", study_file, "--from", str(src), "--out", str(out),
@@ -198,4 +199,42 @@ def test_a_bad_stride_block_exits_2_before_any_work(study, tmp_path):
                                  "--out", str(out)])
     assert r.exit_code == 2, r.output
     assert "subsystems.prosthesis.phases.L.stride" in r.output and "Traceback" not in r.output
+    assert not out.exists()
+
+
+def test_design_stride_adds_the_impact_correction_first(tmp_path, planar_design, study, orbit):
+    """`--impact-correction f` designs M for the law with the post-impact correction: the
+    written controller carries f, and its production map has the report's ρ; an f outside
+    (0, 0.8] is bad input (exit 2, nothing written)."""
+    src, res = _designed(tmp_path, planar_design, study)
+    study_file = str(study.paths["study"])
+    out = tmp_path / "stride"
+    r = CliRunner().invoke(app, ["design", "stride", study_file, "--from", str(src), "--out", str(out),
+                                 "--iterations", "10", "--impact-correction", "0.1"])
+    assert r.exit_code == 0, r.output
+    report = yaml.safe_load((out / "report.json").read_text())
+    corrected = PoincarePlant(study.model, orbit, study.layout.with_options(impact_correction=0.1))(res.xi)
+    assert np.isclose(max(abs(np.linalg.eigvals(corrected.A))), report["spectral_radius"]["initial"], rtol=1e-6)
+    written = Study.open(study.paths["study"], out / "controller.yaml")
+    assert written.layout.spec.impact_correction == 0.1 and written.layout.spec.stride_feedback
+    final = PoincarePlant(written.model, orbit, written.layout)(written.layout.xi0)
+    assert np.isclose(max(abs(np.linalg.eigvals(final.A))), report["return_map_spectral_radius"], rtol=1e-6)
+    r = CliRunner().invoke(app, ["design", "stride", study_file, "--from", str(src), "--out", str(tmp_path / "x"),
+                                 "--impact-correction", "0.9"])
+    assert r.exit_code == 2 and "--impact-correction" in r.output
+    assert not (tmp_path / "x").exists()
+
+
+def test_impact_correction_on_a_family_without_output_errors_exits_2(tmp_path):
+    """The correction blends output errors: a state-feedback controller cannot take it."""
+    from bipedctl.config.loader import config_path
+
+    src = tmp_path / "sf"
+    src.mkdir()
+    (src / "controller.yaml").write_text(config_path("controllers", "biped2d-state-feedback").read_text())
+    out = tmp_path / "out"
+    r = CliRunner().invoke(app, ["design", "stride", str(config_path("studies", "biped2d-state-feedback")),
+                                 "--from", str(src), "--out", str(out), "--impact-correction", "0.1"])
+    assert r.exit_code == 2, r.output
+    assert "impact_correction" in r.output and "Traceback" not in r.output
     assert not out.exists()

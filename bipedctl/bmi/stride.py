@@ -139,15 +139,32 @@ class StrideProblem:
         return float(cost), np.array(grad).ravel(), rho, np.array(grad_rho).ravel()
 
 
+def stabilize(problem: StrideProblem, p: np.ndarray, max_rho: float, iterations: int) -> np.ndarray:
+    """BFGS on ρ(F(M)) alone from an unstable start, stopped once ρ < max_rho."""
+    def fun(p):
+        _, _, rho, grad_rho = problem.evaluate(p)
+        return rho, grad_rho
+
+    def callback(p):
+        if problem.evaluate(p)[2] < max_rho:
+            raise StopIteration
+
+    return minimize(fun, p, jac=True, method="BFGS", callback=callback, options={"maxiter": iterations}).x
+
+
 def design_stride(problem: StrideProblem, max_rho: float = 0.9, iterations: int = 100,
                   on_iteration=None) -> StrideResult:
     """BFGS on J(M) + a quadratic penalty on ρ(F) beyond ``max_rho`` (scaled by J(M⁰)), from
-    the layout's M⁰."""
+    the layout's M⁰ (from an unstable M⁰, first BFGS on ρ alone down to ``max_rho``; the
+    result's initial ρ is M⁰'s, its initial cost that of the stabilized start)."""
     t0 = time.perf_counter()
     p0 = problem.start()
     cost0, _, rho0, _ = problem.evaluate(p0)
-    if not rho0 < 1:
-        raise ValueError(f"the starting design is not stable (ρ {rho0:.4g}): run the exp stage first")
+    if not rho0 < 1:  # e.g. a stable design with the post-impact correction added: M restores ρ first
+        p0 = stabilize(problem, p0, max_rho, iterations)
+        cost0, _, rho, _ = problem.evaluate(p0)
+        if not rho < 1:
+            raise ValueError(f"stride feedback does not stabilize this design (ρ {rho0:.4g} → {rho:.4g})")
     weight = 1e3 * cost0
     count = [0]
     history: list[dict] = []

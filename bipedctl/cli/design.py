@@ -304,9 +304,13 @@ def run_stride(study: Path | None, start: Path, out: Path, overrides: dict) -> N
     t0 = time.perf_counter()
     st = Study.open(study, start)
     orbit = st.orbit_or_exit()
-    plant = st.plant(orbit)
     xi = st.layout.xi0
     cfg = st.spec.stride.model_copy(update={k: v for k, v in overrides.items() if v is not None})
+    if cfg.impact_correction is None:
+        layout, plant = st.layout, st.plant(orbit)
+    else:  # the correction changes the map the stage starts from
+        layout = st.layout.with_options(impact_correction=cfg.impact_correction)
+        plant = st.plant(orbit, layout)
     scale = RobotScale.of(st.model.spec)
     rate, length = 1 / scale.ratio("t"), scale.ratio("L")
     noise = StrideNoise(impact=(cfg.impact_noise[0], cfg.impact_noise[1] * rate), ground=cfg.ground_noise * length,
@@ -319,8 +323,12 @@ def run_stride(study: Path | None, start: Path, out: Path, overrides: dict) -> N
         console.print(f"{rec['iteration']:>4} {rec['h2_norm']:10.4g} {rec['spectral_radius']:9.5f} "
                       f"{rec['max_entry']:9.4g}", highlight=False)
 
-    res = design_stride(problem, max_rho=cfg.max_rho, iterations=cfg.iterations, on_iteration=show)
-    layout = st.layout.with_stride(res.stride)
+    try:
+        res = design_stride(problem, max_rho=cfg.max_rho, iterations=cfg.iterations, on_iteration=show)
+    except ValueError as err:  # a design M cannot stabilize: not bad input, a failed design
+        console.print(f"[bold red]{err}[/]")
+        raise typer.Exit(1) from None
+    layout = layout.with_stride(res.stride)
     # the production map with M in the law (not the stage's affine model): the design's own check
     check = PoincarePlant(st.model, orbit, layout)
     before, after = plant(xi), check(xi)
@@ -348,7 +356,9 @@ def stride(study: StudyArg = None, out: OutOpt = Path("out/design-stride"),
            = Path("out/design-h2"),
            iterations: Annotated[int | None, typer.Option(min=1, help="BFGS iterations.")] = None,
            max_rho: Annotated[float | None, typer.Option("--max-rho", help="Stability margin kept: ρ(A) below.")]
-           = None) -> None:
+           = None,
+           impact_correction: Annotated[float | None, typer.Option(
+               "--impact-correction", help="Add the post-impact correction f to the law first.")] = None) -> None:
     """Stride feedback for a designed controller: M of each subsystem and phase, by an H2
     problem whose noise includes the start signals' error on soft ground (bipedctl.bmi.stride)."""
     ctrl = from_ / "controller.yaml"
@@ -356,4 +366,59 @@ def stride(study: StudyArg = None, out: OutOpt = Path("out/design-stride"),
         raise ConfigError(str(ctrl), "", "no designed controller here (run `bipedctl design exp` or `h2` first)")
     if max_rho is not None and not 0 < max_rho <= 1:
         raise ConfigError("--max-rho", "", "expected a number in (0, 1]")
-    run_stride(study, ctrl, out, {"iterations": iterations, "max_rho": max_rho})
+    if impact_correction is not None and not 0 < impact_correction <= 0.8:
+        raise ConfigError("--impact-correction", "", "expected a number in (0, 0.8]")
+    run_stride(study, ctrl, out, {"iterations": iterations, "max_rho": max_rho,
+                                  "impact_correction": impact_correction})
+
+
+@app.command("law")
+@handles_bad_input
+def law(study: StudyArg = None, out: OutOpt = Path("out/design-law"),
+        from_: Annotated[Path, typer.Option("--from", help="A design's output folder.")] = Path("out/design-h2"),
+        rate_gain_start: Annotated[float | None, typer.Option(
+            help="Rate-gain schedule: the share g₀ of K_v at each impact.")] = None,
+        rate_gain_fraction: Annotated[float | None, typer.Option(
+            help="Rate-gain schedule: the share of the phase over which g rises to 1.")] = None,
+        impact_correction: Annotated[float | None, typer.Option(
+            "--impact-correction", help="The post-impact correction f.")] = None) -> None:
+    """A designed ξ under other options of the law (beyond the paper): the rate-gain schedule
+    (bipedctl.control.schedule) or the post-impact correction, ξ unchanged. Writes the
+    controller and the return map's ρ and H2 with and without them; exit 1 if ρ ≥ 1."""
+    ctrl = from_ / "controller.yaml"
+    if not ctrl.is_file():
+        raise ConfigError(str(ctrl), "", "no designed controller here (run a `bipedctl design` stage first)")
+    options: dict = {}
+    if (rate_gain_start is None) != (rate_gain_fraction is None):
+        raise ConfigError("--rate-gain-start", "", "the schedule needs both --rate-gain-start and --rate-gain-fraction")
+    if rate_gain_start is not None:
+        options["rate_gain_schedule"] = {"start": rate_gain_start, "fraction": rate_gain_fraction}
+    if impact_correction is not None:
+        options["impact_correction"] = impact_correction
+    if not options:
+        raise ConfigError("--rate-gain-start", "", "no law option given (--rate-gain-start/--rate-gain-fraction "
+                                                   "or --impact-correction)")
+    t0 = time.perf_counter()
+    st = Study.open(study, ctrl)
+    layout = st.layout.with_options(**options)
+    orbit = st.orbit_or_exit()
+    xi = st.layout.xi0
+    figures, eig = {}, {}
+    for label, lay in (("given", st.layout), ("new", layout)):
+        lin = st.plant(orbit, None if lay is st.layout else lay)(xi)
+        rho = spectral_radius(lin.A)
+        figures[label] = {"spectral_radius": rho, "h2_norm": lin.h2_norm() if rho < 1 else None}
+        eig[label] = eigenvalues(lin.A)
+    h2 = [figures[k]["h2_norm"] for k in ("given", "new")]
+    console.print(f"[bold]{st.spec.name}[/]: ρ {figures['given']['spectral_radius']:.4f} → "
+                  f"{figures['new']['spectral_radius']:.4f}, H2 "
+                  + " → ".join("∞" if v is None else f"{v:.4g}" for v in h2), highlight=False)
+    out.mkdir(parents=True, exist_ok=True)
+    eigenvalue_plot(out / "eigenvalues.png", {"the given law": eig["given"], "with the new options": eig["new"]},
+                    initial=None)
+    write_atomic(out / "controller.yaml", controller_yaml(layout, xi))
+    write_json(out / "report.json", {"study": st.spec.name, "kind": "law", "options": options, **figures,
+                                     "seconds": time.perf_counter() - t0, "provenance": provenance(st.hashes())})
+    write_page(out)
+    if not figures["new"]["spectral_radius"] < 1:
+        raise typer.Exit(1)

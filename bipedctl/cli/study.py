@@ -88,22 +88,28 @@ class Study:
             console.print(f"[red]gait failed:[/] {exc}")
             raise typer.Exit(1) from None
 
-    def plant(self, orbit: Orbit) -> PoincarePlant:
-        """The return map's linearizations with the study's H2 output (one per orbit)."""
+    def plant(self, orbit: Orbit, layout: ControllerLayout | None = None) -> PoincarePlant:
+        """The return map's linearizations with the study's H2 output (one per orbit);
+        ``layout``: another law than the study's (e.g. with other law options), not cached."""
+        if layout is not None:
+            return self._build_plant(orbit, layout)
         if getattr(self, "_plant", (None, None))[0] is not orbit:
-            margins = self.spec.output == "contact_margins"
-            slow = self.spec.persistent_disturbance
-            plant = PoincarePlant(self.model, orbit, self.layout, output="state" if margins else self.spec.output,
-                                  disturbances=self.spec.disturbance_channels,
-                                  persistent=(slow.weight, slow.correlation) if slow else (0.0, 0.0))
-            if margins:  # the rows at the study's starting ξ (see margin_output)
-                from bipedctl.gait import load_gait
-                from bipedctl.poincare.margins import margin_output
-
-                friction = load_gait(self.paths["gait"]).friction
-                plant.use_output(margin_output(plant, self.layout.xi0, friction), "contact_margins")
-            self._plant = (orbit, plant)
+            self._plant = (orbit, self._build_plant(orbit, self.layout))
         return self._plant[1]
+
+    def _build_plant(self, orbit: Orbit, layout: ControllerLayout) -> PoincarePlant:
+        margins = self.spec.output == "contact_margins"
+        slow = self.spec.persistent_disturbance
+        plant = PoincarePlant(self.model, orbit, layout, output="state" if margins else self.spec.output,
+                              disturbances=self.spec.disturbance_channels,
+                              persistent=(slow.weight, slow.correlation) if slow else (0.0, 0.0))
+        if margins:  # the rows at the study's starting ξ (see margin_output)
+            from bipedctl.gait import load_gait
+            from bipedctl.poincare.margins import margin_output
+
+            friction = load_gait(self.paths["gait"]).friction
+            plant.use_output(margin_output(plant, self.layout.xi0, friction), "contact_margins")
+        return plant
 
     def model_strides(self, orbit: Orbit) -> list:
         """A stride-map evaluator (process pool) per design model; close each after use."""

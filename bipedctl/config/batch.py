@@ -16,7 +16,7 @@ OPTIONS: dict[str, dict[str, type | tuple]] = {
     "analyze": {},
     "design exp": {},
     "design h2": {},
-    "design stride": {"iterations": int, "max_rho": float},
+    "design stride": {"iterations": int, "max_rho": float, "impact_correction": float},
     "simulate": {"model": str, "contact": str, "steps": int, "perturb": float, "disturbance": float,
                  "seed": int, "trials": int, "max_fall_rate": float},
     "robustness": {"grid": str, "trials": int, "steps": int, "max_fall_rate": float},

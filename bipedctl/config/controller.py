@@ -67,6 +67,14 @@ class ContactGuard(Strict):
     friction: PositiveFloat = 0.5  # the friction ratio |F_t| / F_z the law keeps below
 
 
+class RateGainSchedule(Strict):
+    """The rate gains K_v scaled by g(σ) = g₀ + (1 − g₀) s(σ/f) in each phase, σ = (θ − θ_start)
+    / (θ_end − θ_start) and s the C² ramp from 0 to 1 (bipedctl.control.schedule)."""
+
+    start: float = Field(gt=0, le=1)  # g₀: the share of K_v at the impact
+    fraction: float = Field(gt=0, le=1)  # f: the share of the phase over which it rises to 1
+
+
 class ControllerSpec(Strict):
     family: Literal["output_pd", "state_feedback"] = "output_pd"
     # output_pd: the PD gains; state_feedback: the initial K_i1. None: the shipped human biped's
@@ -83,6 +91,9 @@ class ControllerSpec(Strict):
     # stride feedback (bipedctl.control.stride): each phase shifts the references by M_i times
     # the subsystem's own start signals; the phases' ``stride`` blocks (default 0) hold M_i
     stride_feedback: bool = False
+    # the rate gains lowered at the start of each phase (bipedctl.control.schedule); None: K_v
+    # throughout, as in the paper
+    rate_gain_schedule: RateGainSchedule | None = None
 
     @model_validator(mode="after")
     def _correction_needs_outputs(self) -> ControllerSpec:

@@ -86,6 +86,10 @@ class StrideDesign(Strict):
     signal_noise: tuple[PositiveFloat, PositiveFloat] = (1e-2, 1e-1)
     max_rho: float = Field(0.9, gt=0, le=1)
     iterations: PositiveInt = 100
+    # the post-impact correction f the stage adds to the starting controller's law before it
+    # designs M (None: the controller's own); the two together: the correction takes the
+    # start of a step, M the stride (results/README.md, session 32)
+    impact_correction: float | None = Field(None, gt=0, le=0.8)
 
 
 class DesignModel(Strict):

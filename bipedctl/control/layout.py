@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from pydantic import ValidationError
 
 from bipedctl.config.controller import FAMILY_KINDS, ControllerSpec
 from bipedctl.config.errors import ConfigError
@@ -215,6 +216,18 @@ class ControllerLayout:
         new._entries = self._entries
         return new
 
+    def with_options(self, **options) -> ControllerLayout:
+        """This layout with other law options (``impact_correction``, ``rate_gain_schedule``),
+        checked as a controller file's are; ξ's layout is unchanged."""
+        try:
+            spec = ControllerSpec.model_validate({**self.spec.model_dump(), **options})
+        except ValidationError as err:
+            e = err.errors()[0]
+            raise ConfigError("controller", ".".join(map(str, e["loc"])) or next(iter(options)), e["msg"]) from None
+        new = replace(self, spec=spec)
+        new._entries = self._entries
+        return new
+
     @property
     def family(self) -> str:
         return self.spec.family
@@ -309,7 +322,8 @@ def controller_yaml(layout: ControllerLayout, xi: np.ndarray) -> str:
         given = sub.model_dump(include={"coordinates", "actuators", "global_variables", "free"},
                                exclude_none=True)
         subs[name] = {**given, "free_phases": list(sub.free_phases), "phases": phases}
-    extra = layout.spec.model_dump(include={"impact_correction", "contact_guard"}, exclude_none=True)
+    extra = layout.spec.model_dump(include={"impact_correction", "contact_guard", "rate_gain_schedule"},
+                                   exclude_none=True)
     if layout.stride:
         extra["stride_feedback"] = True
     return yaml.safe_dump({"family": layout.spec.family, "kp": layout.spec.kp,

@@ -34,6 +34,7 @@ from bipedctl.bmi.linear import Linearization
 from bipedctl.codegen import cache_dir
 from bipedctl.control.correction import correction_span, offsets
 from bipedctl.control.layout import ControllerLayout
+from bipedctl.control.schedule import rate_gain
 from bipedctl.control.stride import ramp, start_signal_jacobian
 from bipedctl.gait.flow import rk4
 from bipedctl.gait.orbit import Orbit, PhaseOrbit
@@ -160,6 +161,12 @@ class StancePhase:
             self._build_stages(N, h)
             _save_atomic(cached, {k: getattr(self, k) for k in STAGE_DATA})
         self.Ec, self.Edc = self._with_stride(*self._correction_rows(layout.spec.impact_correction))
+        # the rate-gain schedule g(θ) scales K_v, i.e. every rate row the law multiplies by K_v
+        # (the raw rates' and the offsets'; on the orbit ė = 0, so ∂g/∂x drops out)
+        self.rate_gain = self._rate_gain()
+        if layout.spec.rate_gain_schedule is not None:
+            self.Ed = self.Ed * self.rate_gain[..., None, None]
+            self.Edc = self.Edc * self.rate_gain[: len(self.Edc), :, None, None]
         xs = cs.MX.sym("x", 2 * n)
         height = model.pinned(self.stance).swing_foot(xs[:n], xs[n:])[0][2]
         self.guard = cs.Function("guard", [xs], [height, cs.gradient(height, xs)])
@@ -208,6 +215,13 @@ class StancePhase:
         grid = (dth[:steps, :, None, None], thd[:steps, :, None, None])
         return offsets(self.E[0, 0], self.Ed[0, 0], grid[0], grid[1], thd0, span)
 
+    def _rate_gain(self) -> np.ndarray:
+        """g(σ) of the rate-gain schedule at every stage point (N, 4); ones without one."""
+        c = np.asarray(self.phase.law.c, dtype=float)
+        lo, hi = self.phase.law.theta_range
+        sigma = (self.z[..., : self.model.n] @ c - lo) / (hi - lo)
+        return np.broadcast_to(rate_gain(sigma, self.layout.spec.rate_gain_schedule), sigma.shape).copy()
+
     def _stride_ramp(self) -> tuple[np.ndarray, np.ndarray]:
         """(s, ṡ) of the stride feedback's ramp at every stage point (N, 4): s(σ) and
         s'(σ) θ̇ / span, σ = (θ − θ₀)/span (bipedctl.control.stride)."""
@@ -243,6 +257,7 @@ class StancePhase:
         J = self.F0 + self.G @ self.feedback(xi)
         Kq, Kv = self.layout.gains(xi, self.stance)
         s, sd = self._stride_ramp()
+        sd = sd * self.rate_gain  # K_v's share along the phase (the rate-gain schedule)
         g = self.G @ (Kq * s[..., None, None] + Kv * sd[..., None, None])  # (N, 4, nx, ne)
         I, V = np.eye(nx), np.zeros((nx, Kq.shape[1]))
         for k in range(self.phase.steps):

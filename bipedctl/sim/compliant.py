@@ -20,9 +20,9 @@ from bipedctl.control.layout import ControllerLayout
 from bipedctl.gait.orbit import Orbit
 from bipedctl.model.robot import RobotModel
 from bipedctl.model.units import in_robot_units
-from bipedctl.sim.law import stance_laws, switch_starts
+from bipedctl.sim.law import phase_start, stance_laws, switch_starts
 from bipedctl.sim.rigid import SimulationResult, hip_height_limit
-from bipedctl.sim.switching import PhaseLog, StanceSwitching, deadline, section_state
+from bipedctl.sim.switching import PhaseLog, StanceSwitching, TouchdownWatch, deadline, section_state
 
 
 def contact_force(c: ContactSpec, p, v, z):
@@ -94,10 +94,12 @@ class CompliantSimulator:
         self.F_short = cs.integrator("compliant_short", "cvodes",
                                      {"x": X, "p": cs.vertcat(stance, h, start), "ode": h * ode}, 0.0, 1.0, opts)
         vcom = cs.jacobian(m.floating.com(qe), X) @ cs.vertcat(qde, cs.MX.zeros(ne + 4))
-        # per grid point: F_n right, F_n left, base height, penetration, largest |q̇_i|; COM velocity
+        # per grid point: F_n right, F_n left, base height, penetration, largest |q̇_i|, the
+        # right and left foot heights; COM velocity
         pen = cs.fmax(0, -cs.fmin(feet[0][2], feet[1][2]))
         rate = cs.mmax(cs.fabs(qde[nt:]))
-        self._monitor_one = cs.Function("monitor", [X], [cs.vertcat(fns[0], fns[1], qe[nt - 1], pen, rate), vcom])
+        rows = cs.vertcat(fns[0], fns[1], qe[nt - 1], pen, rate, feet[0][2], feet[1][2])
+        self._monitor_one = cs.Function("monitor", [X], [rows, vcom])
         self.monitor = self._monitor_one.map(k_per)
         self.mid_state = section_state(orbit)  # the samples' section: mid left stance
         qs = cs.MX.sym("qe", ne)
@@ -138,6 +140,7 @@ class CompliantSimulator:
         sw = StanceSwitching.for_orbit(self.orbit, self.weight, self.contact.switch_force, self.min_hip_height)
         t, prev, forces = 0.0, None, np.array(self._monitor_one(X)[0])[:2, 0]
         start = self.starts["R"]
+        watch = TouchdownWatch(0.4 * sw.step_time, touchdown=self.pinned(X))
         while t < 4 * self.T:
             try:
                 out = np.array(self.F(x0=X, p=self._params(sw.stance, start))["xf"])
@@ -148,6 +151,7 @@ class CompliantSimulator:
             j, event = sw.scan(grid_t, mon[:2], mon[2], mon[4])
             if event not in (None, "switch"):
                 return None
+            self._watch(watch, sw, grid_t, mon, out, j)
             if sw.done >= 2:  # right stance again: watch the left foot come down
                 for i in range(j + 1):
                     h = float(self._left_height(out[:ne, i]))
@@ -161,13 +165,20 @@ class CompliantSimulator:
                     X, t = self._switch_point(sw, *before, mon[:2, j], start)
                 except RuntimeError:
                     return None
-                start = self.switch_starts[sw.stance](self.pinned(X))[0]
+                start = phase_start(self.switch_starts[sw.stance], watch.switch(t, self.pinned(X)))
                 sw.switch(t)
                 prev = None
                 forces = np.array(self._monitor_one(X)[0])[:2, 0]  # X is off the grid
             else:
                 X, t, forces = out[:, j].copy(), float(grid_t[j]), mon[:2, j]
         return None
+
+    def _watch(self, watch: TouchdownWatch, sw: StanceSwitching, times: np.ndarray, mon: np.ndarray,
+               out: np.ndarray, j: int) -> None:
+        """The swing foot's samples up to the event at column j, for its touchdown state x⁻."""
+        row = 6 if sw.stance == "R" else 5
+        for i in range(j + 1):
+            watch.see(float(times[i]), float(mon[row, i]), self.pinned(out[:, i]))
 
     def _switch_point(self, sw: StanceSwitching, X0: np.ndarray, f0: np.ndarray, t0: float,
                       f1: np.ndarray, start: np.ndarray) -> tuple[np.ndarray, float]:
@@ -201,6 +212,7 @@ class CompliantSimulator:
         log = PhaseLog(keep_trajectories)
         log.start(0.0, self.pinned(X), X[:nt])
         start = self.starts["R"]
+        watch = TouchdownWatch(0.4 * sw.step_time, touchdown=self.pinned(X))  # the walk starts at a touchdown
         while sw.done < steps:
             try:
                 out = np.array(self.F(x0=X, p=self._params(sw.stance, start))["xf"])
@@ -211,6 +223,7 @@ class CompliantSimulator:
             max_pen = max(max_pen, float(mon[3].max()))
             grid_t = t + self.control_period * np.arange(1, out.shape[1] + 1)
             j, event = sw.scan(grid_t, mon[:2], mon[2], mon[4])
+            self._watch(watch, sw, grid_t, mon, out, j)
             X, t = out[:, j].copy(), float(grid_t[j])
             k = sw.section_index(out[nt:ne, : j + 1])
             if k is not None:
@@ -223,10 +236,12 @@ class CompliantSimulator:
             if event == "switch":
                 log.close(sw.stance)
                 log.start(t, self.pinned(X), X[:nt])
-                old = sw.stance
+                old, pre = sw.stance, watch.switch(t, self.pinned(X))
+                dk = None
                 if sw.switch(t) == "R" and disturbances is not None:
-                    X[ne + nt: 2 * ne] += disturbances[(sw.done - 1) // 2]
-                start = self.switch_starts[old](self.pinned(X))[0]
+                    dk = disturbances[(sw.done - 1) // 2]
+                    X[ne + nt: 2 * ne] += dk
+                start = phase_start(self.switch_starts[old], pre, dk)
                 if progress:
                     progress(sw.done)
         done = sw.done

@@ -10,6 +10,7 @@ from scipy.interpolate import BPoly
 from bipedctl.control.correction import correction_span, offsets
 from bipedctl.control.guard import ground_force_affine, guarded
 from bipedctl.control.layout import ControllerLayout
+from bipedctl.control.schedule import rate_gain
 from bipedctl.control.stride import ramp, start_signals
 from bipedctl.gait.flow import bezier
 from bipedctl.gait.orbit import Orbit
@@ -95,11 +96,13 @@ class PhaseLaw:
         else:
             ed = cs.vertcat(v, psi_v) - vel_ref
         Kq, Kv = (cs.sparsify(cs.DM(K)) for K in layout.gains(xi, stance))  # keeps the block structure
-        u_ff = bezier(cs.DM(ph.law.alpha), (th - ph.law.theta_range[0])
-                      / (ph.law.theta_range[1] - ph.law.theta_range[0]))
+        lo, hi = ph.law.theta_range
+        sigma = (th - lo) / (hi - lo)  # the phase's progress, for u*(θ) and the rate-gain schedule
+        u_ff = bezier(cs.DM(ph.law.alpha), sigma)
         # the post-impact correction's offsets of e and ė (bipedctl.control.correction)
         e_c, ed_c = cs.MX.sym("e_c", n + ng), cs.MX.sym("ed_c", n + ng)
-        u = u_ff - Kq @ (e - e_c) - Kv @ (ed - ed_c)
+        g = rate_gain(sigma, layout.spec.rate_gain_schedule, clip=_clip)
+        u = u_ff - Kq @ (e - e_c) - g * (Kv @ (ed - ed_c))
         guard = layout.spec.contact_guard
         if guard is not None:  # the whole state's ground reaction (bipedctl.control.guard)
             F0, G = ground_force_affine(model.pinned(stance), model.input_matrix, q, v)
@@ -169,20 +172,27 @@ def stance_laws(model: RobotModel, orbit: Orbit, layout: ControllerLayout, xi, t
 
 
 def switch_starts(model: RobotModel) -> dict[str, cs.Function]:
-    """Per ending stance s, x ↦ x₀: the start state of the phase a soft stance switch begins.
-
-    The soft simulators switch about 1 ms into the touchdown, with half the weight on the new
-    foot, while the velocities are still near the pre-impact ones (compliant default ground:
-    2.8 rad/s from the rigid post-impact state). The post-impact correction blends out the
-    errors and rates the phase *starts* with, so from that state it would extrapolate a rate
-    error the contact is about to remove. x₀ is instead the rigid impact (45) of the switch
-    state, q̇⁺ = Δ_s(q, q̇): an M-orthogonal projection that stops the new foot, so the part of
-    the touchdown impulse already delivered does not count twice. The old foot is taken at
-    rest, as it nearly is at the switch."""
+    """Per ending stance s, x ↦ x₀: the start state of the phase a soft stance switch begins,
+    the rigid impact (45) of the touchdown state x⁻ (sim.switching.TouchdownWatch), q̇⁺ =
+    Δ_s(q, q̇): an M-orthogonal projection that stops the new foot, the old foot taken at rest.
+    The post-impact correction blends out, and stride feedback latches, the errors the phase
+    *starts* with; the soft simulators switch about 1 ms into the touchdown, with half the
+    weight on the new foot, so the switch state itself would extrapolate a rate error the
+    contact is about to remove."""
     n = model.n
     x = cs.MX.sym("x", 2 * n)
     return {s: cs.Function(f"switch_start_{s}", [x], [cs.vertcat(x[:n], model.pinned(s).impact(x[:n], x[n:])[0])])
             for s in ("R", "L")}
+
+
+def phase_start(impact: cs.Function, pre: np.ndarray, d: np.ndarray | None = None) -> np.ndarray:
+    """x₀ of a soft stance switch: the rigid impact of x⁻ (a :func:`switch_starts` function),
+    with the switch's impact-velocity disturbance d[k] on its rates as the rigid simulator
+    adds it to the post-impact state."""
+    x0 = np.array(impact(pre)[0], dtype=float).ravel()
+    if d is not None:
+        x0[x0.size // 2:] += d
+    return x0
 
 
 def with_start(f: cs.Function) -> cs.Function:

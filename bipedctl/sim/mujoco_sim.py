@@ -21,13 +21,14 @@ from bipedctl.gait.orbit import Orbit
 from bipedctl.model.mjcf import FOOT_GEOM, FOOT_GROUND, BaseMap, to_mjcf, uses_free_joint
 from bipedctl.model.robot import OTHER, RobotModel
 from bipedctl.model.units import in_robot_units
-from bipedctl.sim.law import stance_laws, switch_starts
+from bipedctl.sim.law import phase_start, stance_laws, switch_starts
 from bipedctl.sim.rigid import SimulationResult, hip_height_limit
 from bipedctl.sim.switching import (
     DIVERGED,
     HIP_TOO_LOW,
     PhaseLog,
     StanceSwitching,
+    TouchdownWatch,
     deadline,
     rate_limit,
     section_state,
@@ -128,6 +129,14 @@ class MujocoSimulator:
                     out[k] += self._force[0]
         return out
 
+    def foot_height(self, foot: int, levels: np.ndarray | None = None) -> float:
+        """The lowest point of ``foot``'s sphere (0 right, 1 left) above its ground [m] at the
+        current qpos (a step reports the geometry of the state it started from, so the
+        kinematics are brought up to date first)."""
+        self.mujoco.mj_kinematics(self.mj, self.data)
+        level = 0.0 if levels is None else float(levels[foot])
+        return float(self.data.geom_xpos[self.feet[foot]][2]) - self.contact.foot_radius - level
+
     # -- walking ----------------------------------------------------------------------------
     def _ground_levels(self, ground: np.ndarray | None) -> np.ndarray:
         """Each foot's ground height (right, left), both planes back at 0 for a new walk."""
@@ -168,6 +177,7 @@ class MujocoSimulator:
         log.start(0.0, x, qe[:nt])
         samples, vcoms, max_pen, reason, t = [], [], 0.0, "completed", 0.0
         start = self.starts["R"]
+        watch = TouchdownWatch(0.4 * sw.step_time, touchdown=x)  # the walk starts at a touchdown
         while sw.done < steps:
             d.ctrl[:] = self.laws[sw.stance](x, start)[0]
             mj.mj_step(self.mj, d, self.substeps)
@@ -182,6 +192,7 @@ class MujocoSimulator:
             if moving is not None and self._move_ground_once_lifted(levels, *moving):
                 moving = None
             stance_ground = levels[0 if sw.stance == "R" else 1]
+            watch.see(t, self.foot_height(sw.swing_row, levels), x)
             _, event = sw.scan(np.array([t]), self.normal_forces()[:, None], np.array([qe[nt - 1] - stance_ground]),
                                np.abs(qde[nt:]).max(keepdims=True))
             if sw.section_index(x[:n, None]) is not None:
@@ -194,16 +205,18 @@ class MujocoSimulator:
             if event == "switch":
                 log.close(sw.stance)
                 log.start(t, x, qe[:nt])
+                pre = watch.switch(t, x)
                 new = sw.switch(t)
                 if ground is not None and sw.done - 1 < len(ground):  # the lifting foot's next ground
                     stance_foot = 0 if new == "R" else 1
                     moving = (1 - stance_foot, levels[stance_foot] + float(ground[sw.done - 1]))
-                if new == "R" and disturbances is not None:
+                dk = disturbances[(sw.done - 1) // 2] if new == "R" and disturbances is not None else None
+                if dk is not None:
                     qde = qde.copy()
-                    qde[nt:] += disturbances[(sw.done - 1) // 2]
+                    qde[nt:] += dk
                     self.set_extended(qe, qde)
                     x = np.concatenate([qe[nt:], qde[nt:]])
-                start = self.switch_starts[OTHER[new]](x)[0]
+                start = phase_start(self.switch_starts[OTHER[new]], pre, dk)
                 if progress:
                     progress(sw.done)
         log.close(sw.stance, final=True)
@@ -250,6 +263,7 @@ class MujocoStrideMap:
         xk = np.concatenate([qe[nt:], qde[nt:]])
         forces, height, x_prev = np.zeros(2), np.inf, xk
         start = sim.starts["R"]
+        watch = TouchdownWatch(0.4 * self.T, touchdown=xk)
         # MuJoCo's step reports the contact forces and geometry of the state it starts from:
         # a threshold crossing seen in the step from x_k is switched inside that step (one
         # step late, consistently), and a section crossing lies between x_{k-1} and x_k
@@ -263,14 +277,13 @@ class MujocoStrideMap:
             if t - t_switch > 0.4 * self.T and new_forces[k] > self.threshold >= forces[k]:
                 alpha = (new_forces[k] - self.threshold) / (new_forces[k] - forces[k])
                 other = "L" if stance == "R" else "R"
+                t_switch = t + (1 - alpha) * self.dt  # the new phase starts inside this step
+                start = phase_start(sim.switch_starts[stance], watch.switch(t_switch, xk))
                 d.qpos[:], d.qvel[:], d.qacc_warmstart[:], d.time = saved
-                d.ctrl[:] = (1 - alpha) * u + alpha * sim.laws[other](xk, sim.switch_starts[stance](xk)[0])[0]
+                d.ctrl[:] = (1 - alpha) * u + alpha * sim.laws[other](xk, start)[0]
                 mj.mj_step(sim.mj, d)
                 new_forces = sim.normal_forces()
-                stance, t_switch, switches = other, t + (1 - alpha) * self.dt, switches + 1
-                qs, qds = sim.extended()  # the new phase starts at the crossing, inside this step
-                crossing = xk + (1 - alpha) * (np.concatenate([qs[nt:], qds[nt:]]) - xk)
-                start = sim.switch_starts[OTHER[other]](crossing)[0]
+                stance, switches = other, switches + 1
             t += self.dt
             qe, qde = sim.extended()
             rate = np.abs(qde[nt:]).max()
@@ -280,6 +293,7 @@ class MujocoStrideMap:
                 raise Fell(HIP_TOO_LOW)
             x_new = np.concatenate([qe[nt:], qde[nt:]])
             new_height = d.geom_xpos[sim.feet[1]][2] - self.radius  # of x_k
+            watch.see(t, sim.foot_height(1 if stance == "R" else 0), x_new)  # of x_new
             if switches >= 2 and new_height <= 0 < height:
                 beta = height / (height - new_height)
                 return x_prev + beta * (xk - x_prev)

@@ -118,6 +118,48 @@ class StanceSwitching:
         return int(past[0])
 
 
+@dataclass
+class TouchdownWatch:
+    """x⁻ of the current step: the pinned state where the swing foot last came down through
+    its ground (extrapolated from the two samples above it), after ``min_interval`` from the
+    last switch.
+
+    The soft simulators start each phase at the rigid impact (45) of x⁻ (sim.law.switch_starts):
+    x⁻ is the state the hybrid model's impact sees, and on rigid ground the two agree. By the
+    stance switch, with half the weight on the new foot, the contact has already changed the
+    rates and the trailing foot still bears the rest of the weight. From x* with the shipped
+    H2 design, x₀ lies this far from the orbit's post-impact start (mean over steps 2–10),
+    from x⁻ against from the switch state: MuJoCo 1 ms 0.33 / 1.51, near-rigid 0.14 / 0.60,
+    4 ms 0.82 / 0.99, the compliant ground 0.80 / 0.59. From x* the first x₀ is the orbit's
+    own start (results/README.md, session 32)."""
+
+    min_interval: float  # [s] a foot coming down sooner after a switch is not a touchdown
+    touchdown: np.ndarray | None = None
+    t_switch: float = -np.inf
+    _last: tuple[float, np.ndarray] | None = None  # (height, state) of the previous sample
+    _before: tuple[float, np.ndarray] | None = None  # and of the one before it
+
+    def see(self, t: float, height: float, x: np.ndarray) -> None:
+        """One sample: time, the swing foot's height above its ground [m], the pinned state.
+        At a crossing, x⁻ is extrapolated from the last two samples above the ground: the
+        sample below it already carries the contact's first impulse (on MuJoCo 1 ms, taking
+        it into a linear interpolation doubles the offset of x₀ from the orbit's start)."""
+        x = np.array(x, dtype=float)
+        if self._last is not None and t - self.t_switch > self.min_interval and self._last[0] >= 0 > height:
+            h1, x1 = self._last
+            h0, x0 = self._before if self._before is not None else self._last
+            beta = h1 / (h0 - h1) if h0 > h1 else 0.0  # samples beyond the last one above
+            self.touchdown = x1 + beta * (x1 - x0)
+        self._before, self._last = self._last, (float(height), x)
+
+    def switch(self, t: float, x: np.ndarray) -> np.ndarray:
+        """At a stance switch at time t in state x: x⁻ (x itself if no touchdown was seen);
+        the other foot's step begins."""
+        pre = np.array(x, dtype=float) if self.touchdown is None else self.touchdown
+        self.touchdown, self._last, self._before, self.t_switch = None, None, None, t
+        return pre
+
+
 def section_state(orbit: Orbit) -> np.ndarray:
     """The orbit's state at mid left stance (θ_L at the middle of its range)."""
     left = orbit.phase("L")
