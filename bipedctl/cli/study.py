@@ -102,7 +102,8 @@ class Study:
         slow = self.spec.persistent_disturbance
         plant = PoincarePlant(self.model, orbit, layout, output="state" if margins else self.spec.output,
                               disturbances=self.spec.disturbance_channels,
-                              persistent=(slow.weight, slow.correlation) if slow else (0.0, 0.0))
+                              persistent=(slow.weight, slow.correlation) if slow else (0.0, 0.0),
+                              start_weight=self.spec.start_perturbation or 0.0)
         if margins:  # the rows at the study's starting ξ (see margin_output)
             from bipedctl.gait import load_gait
             from bipedctl.poincare.margins import margin_output

@@ -158,6 +158,12 @@ class StudySpec(Strict):
     # stance phases, bipedctl/poincare/margins.py: margin_output)
     output: Literal["com_velocity", "state", "contact_margins"] = "com_velocity"
     persistent_disturbance: PersistentDisturbance | None = None  # white d[k] alone when absent
+    # The error a walk starts from, besides d[k]: a velocity error δq̇ of the section state
+    # (x₀ = x* + (0, δq̇), the robustness matrix's start), weighed against d[k]'s unit
+    # covariance. Its response c_k = C A^k (0, δq̇), k ≥ 0, is the transient the shipped
+    # designs' walks fall in (the first two steps); ‖T‖²_H2 adds w² Σ_k ‖C A^k E‖² (see
+    # PoincarePlant.start_weight)
+    start_perturbation: PositiveFloat | None = None
     orbit: str | None = Field(None, description="shipped orbit file (used when its hashes match)")
     design_models: list[DesignModel] = []  # contact models designed for besides the rigid one
 
@@ -180,6 +186,9 @@ class StudySpec(Strict):
             if self.h2.across_models or self.h2.matched_channels:
                 errs.append(("persistent_disturbance", "not with h2.across_models or h2.matched_channels "
                              "(their stacked models' d[k] is white)"))
+        if self.start_perturbation is not None and self.persistent_disturbance is not None:
+            errs.append(("start_perturbation", "not with persistent_disturbance (whose direction spans "
+                         "the d[k] channels only)"))
         for i, m in enumerate(self.design_models):
             if m.name in names:
                 errs.append((f"design_models[{i}].name", f"duplicate model name {m.name!r}"))

@@ -474,6 +474,11 @@ class PoincarePlant:
     disturbances: str = "velocities"
     # (β, a) of the persistent part of d[k] (bmi.linear.Linearization; β = 0: white d alone)
     persistent: tuple[float, float] = (0.0, 0.0)
+    # w > 0: B gets n more columns w E, E = (0, I) the section state's velocities. They are
+    # not inputs of the stride but the directions of the error a walk starts from: with
+    # H2² = Σ_{k≥0} ‖C A^k B‖² their part is w² Σ_k ‖C A^k E‖², the response c_k to
+    # x₀ = x* + E δq̇ from its first stride on (k = 0: C E, the stride after x₀ itself)
+    start_weight: float = 0.0
 
     def __post_init__(self) -> None:
         m = self.model
@@ -506,7 +511,15 @@ class PoincarePlant:
     @property
     def disturbance_count(self) -> int:
         """The columns of B: the channels, both impacts' full states, or the two touchdowns."""
-        return {"impact_states": 4 * self.model.n, "ground_height": 2}.get(self.disturbances, len(self.channels))
+        n = self.model.n
+        base = {"impact_states": 4 * n, "ground_height": 2}.get(self.disturbances, len(self.channels))
+        return base + (n if self.start_weight else 0)
+
+    def start_directions(self) -> np.ndarray:
+        """E (2n × n): the section state's velocity components, the directions of a start
+        error x₀ − x* (positions unchanged, so x₀ stays on S)."""
+        n = self.model.n
+        return np.vstack([np.zeros((n, n)), np.eye(n)])
 
     def use_output(self, C_full: np.ndarray, name: str) -> None:
         """c = C x with another C (2n columns) built from this plant, e.g. the within-step
@@ -655,6 +668,10 @@ class PoincarePlant:
             self._balance = matrix_balance(A, permute=False, separate=True)[1][0]
         d = self._balance
         Ui, Uo = U * d[None, :], U / d[None, :]  # x = U D s, s = D⁻¹ Uᵀ x
+        if self.start_weight:  # the start error's directions: constant in ξ
+            E = self.start_weight * self.start_directions()
+            B = np.hstack([B, E])
+            dB = np.concatenate([dB, np.zeros((dB.shape[0], *E.shape))], axis=2)
         weight, correlation = self.persistent
         return Linearization(Uo.T @ DP @ Ui, Uo.T @ B, self.C_full @ Ui, Uo.T @ dDP @ Ui, Uo.T @ dB,
                              persistent_weight=weight, persistent_correlation=correlation)
