@@ -15,18 +15,23 @@ from bipedctl.bmi.direct import h2_squared_gradient
 from bipedctl.cli.main import app
 
 
-@pytest.fixture(scope="module")
-def plants(study, orbit):
+def _pair(study, orbit, disturbances: str = "velocities"):
     from bipedctl.poincare import PoincarePlant
 
-    plain = PoincarePlant(study.model, orbit, study.layout, output="state")
+    plain = PoincarePlant(study.model, orbit, study.layout, output="state", disturbances=disturbances)
     started = replace(plain, start_weight=2.0)
     started.__post_init__()
     return plain, started
 
 
-def test_start_columns_are_one_stride_of_the_nonlinear_map(plants, study, rng):
-    plain, started = plants
+@pytest.fixture(scope="module")
+def plants(study, orbit):
+    return _pair(study, orbit)
+
+
+@pytest.mark.parametrize("disturbances", ["velocities", "impact_states", "ground_height"])
+def test_start_columns_are_one_stride_of_the_nonlinear_map(study, orbit, rng, disturbances):
+    plain, started = _pair(study, orbit, disturbances)
     xi = study.layout.xi0
     lin0, lin = plain(xi), started(xi)
     n = study.model.n

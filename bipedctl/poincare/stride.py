@@ -590,14 +590,14 @@ class PoincarePlant:
         dDP[ph_of == "L"] = DR @ J_LR @ dDL @ J_RL
         if self.disturbances == "impact_states":  # columns: after R→L (into L stance), after L→R
             B = np.hstack([DR @ J_LR @ DL, DR])
-            dB = np.zeros((len(free), nx, self.disturbance_count))
+            dB = np.zeros((len(free), nx, B.shape[1]))
             dB[ph_of == "R"] = np.concatenate([dDR @ J_LR @ DL, dDR], axis=2)
             dB[ph_of == "L", :, :nx] = DR @ J_LR @ dDL
             return DP, B, dDP, dB
         if self.disturbances == "ground_height":  # columns δ_start, δ_mid (see touchdown_shift)
             w_start, w_mid = self.phases["R"].touchdown_shift, self.phases["L"].touchdown_shift
             B = np.column_stack([DP @ w_start, DR @ J_LR @ w_mid])
-            dB = np.zeros((len(free), nx, self.disturbance_count))
+            dB = np.zeros((len(free), nx, B.shape[1]))
             dB[:, :, 0] = dDP @ w_start
             dB[ph_of == "R", :, 1] = dDR @ (J_LR @ w_mid)
             return DP, B, dDP, dB
