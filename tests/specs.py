@@ -13,3 +13,19 @@ def study_spec(name: str) -> dict:
         if key in spec:
             spec[key] = str((src.parent / spec[key]).resolve())
     return spec
+
+
+def assert_bad_study(tmp_path, changes: dict, where: str, base: str = "biped3d-exp") -> None:
+    """``design exp`` on the shipped study ``base`` with ``changes``: a config error naming
+    ``where``, exit 2, no traceback and no output folder."""
+    from typer.testing import CliRunner
+
+    from bipedctl.cli.main import app
+
+    path = tmp_path / "study.yaml"
+    path.write_text(yaml.safe_dump(study_spec(base) | changes))
+    out = tmp_path / "out"
+    res = CliRunner().invoke(app, ["design", "exp", str(path), "--out", str(out)])
+    assert res.exit_code == 2, res.output
+    assert where in res.output and "Traceback" not in res.output
+    assert not out.exists()

@@ -6,14 +6,11 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-import yaml
-from specs import study_spec
-from typer.testing import CliRunner
+from specs import assert_bad_study
 
 from bipedctl.bmi.direct import h2_squared_gradient
 from bipedctl.bmi.linear import h2_norm
 from bipedctl.bmi.plants import MatrixPlant
-from bipedctl.cli.main import app
 
 
 def _model(seed: int, beta: float, a: float, n: int = 6, p: int = 5, nd: int = 3):
@@ -84,14 +81,7 @@ def test_the_persistent_part_weighs_the_dc_gain():
     ({"persistent_disturbance": {"weight": 1.0}, "h2": {"method": "bmi", "step": "cholesky"}}, "Cholesky"),
 ])
 def test_bad_persistent_disturbance_is_a_config_error(tmp_path, bad, where):
-    spec = study_spec("biped3d-exp") | bad
-    path = tmp_path / "study.yaml"
-    path.write_text(yaml.safe_dump(spec))
-    out = tmp_path / "out"
-    res = CliRunner().invoke(app, ["design", "exp", str(path), "--out", str(out)])
-    assert res.exit_code == 2, res.output
-    assert where in res.output and "Traceback" not in res.output
-    assert not out.exists()
+    assert_bad_study(tmp_path, bad, where)
 
 
 def test_reduced_h2_step_on_the_shaped_model():

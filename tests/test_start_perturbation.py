@@ -7,12 +7,9 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-import yaml
-from specs import study_spec
-from typer.testing import CliRunner
+from specs import assert_bad_study
 
 from bipedctl.bmi.direct import h2_squared_gradient
-from bipedctl.cli.main import app
 
 
 def _pair(study, orbit, disturbances: str = "velocities"):
@@ -79,11 +76,4 @@ def test_start_part_of_h2_is_the_initial_condition_response(plants, planar_desig
       "h2": {"method": "bfgs"}}, "persistent_disturbance"),
 ])
 def test_bad_start_perturbation_is_a_config_error(tmp_path, bad, where):
-    spec = study_spec("biped3d-exp") | bad
-    path = tmp_path / "study.yaml"
-    path.write_text(yaml.safe_dump(spec))
-    out = tmp_path / "out"
-    res = CliRunner().invoke(app, ["design", "exp", str(path), "--out", str(out)])
-    assert res.exit_code == 2, res.output
-    assert where in res.output and "Traceback" not in res.output
-    assert not out.exists()
+    assert_bad_study(tmp_path, bad, where)
