@@ -29,3 +29,24 @@ def assert_bad_study(tmp_path, changes: dict, where: str, base: str = "biped3d-e
     assert res.exit_code == 2, res.output
     assert where in res.output and "Traceback" not in res.output
     assert not out.exists()
+
+
+
+def law_option_fixtures(**options):
+    """Module fixtures (layout, plant): the study's law with controller ``options`` changed
+    (e.g. a rate-gain schedule or a post-impact correction) and its PoincarePlant on the
+    session's orbit. Assign them to module names: ``layout, plant = law_option_fixtures(...)``."""
+    import pytest
+
+    from bipedctl.control.layout import ControllerLayout
+    from bipedctl.poincare import PoincarePlant
+
+    @pytest.fixture(scope="module")
+    def layout(study):
+        return ControllerLayout.build(study.model, study.layout.spec.model_copy(update=options))
+
+    @pytest.fixture(scope="module")
+    def plant(study, orbit, layout):
+        return PoincarePlant(study.model, orbit, layout)
+
+    return layout, plant

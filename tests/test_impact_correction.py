@@ -6,26 +6,19 @@ phase with no feedback torque."""
 import casadi as cs
 import numpy as np
 import pytest
+from specs import law_option_fixtures
 
 from bipedctl.config.controller import ControllerSpec
 from bipedctl.config.errors import ConfigError
 from bipedctl.config.loader import config_path
 from bipedctl.control.correction import blend
 from bipedctl.control.layout import ControllerLayout, load_controller
-from bipedctl.poincare import PoincarePlant
 from bipedctl.sim.law import PhaseLaw
 
 FRACTION = 0.3
 
 
-@pytest.fixture(scope="module")
-def layout(study):
-    return ControllerLayout.build(study.model, study.layout.spec.model_copy(update={"impact_correction": FRACTION}))
-
-
-@pytest.fixture(scope="module")
-def plant(study, orbit, layout):
-    return PoincarePlant(study.model, orbit, layout)
+layout, plant = law_option_fixtures(impact_correction=FRACTION)
 
 
 def test_blend_is_c2_and_goes_from_one_to_zero():

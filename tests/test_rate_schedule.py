@@ -5,6 +5,7 @@ law's rate feedback is g₀ K_v at the phase start and K_v after the schedule's 
 
 import numpy as np
 import pytest
+from specs import law_option_fixtures
 
 from bipedctl.config.controller import ControllerSpec, RateGainSchedule
 from bipedctl.config.errors import ConfigError
@@ -16,14 +17,7 @@ from bipedctl.sim.law import PhaseLaw
 SCHEDULE = RateGainSchedule(start=0.3, fraction=0.3)
 
 
-@pytest.fixture(scope="module")
-def layout(study):
-    return ControllerLayout.build(study.model, study.layout.spec.model_copy(update={"rate_gain_schedule": SCHEDULE}))
-
-
-@pytest.fixture(scope="module")
-def plant(study, orbit, layout):
-    return PoincarePlant(study.model, orbit, layout)
+layout, plant = law_option_fixtures(rate_gain_schedule=SCHEDULE)
 
 
 def test_gain_rises_from_its_start_to_one():
