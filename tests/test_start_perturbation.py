@@ -77,3 +77,15 @@ def test_start_part_of_h2_is_the_initial_condition_response(plants, planar_desig
 ])
 def test_bad_start_perturbation_is_a_config_error(tmp_path, bad, where):
     assert_bad_study(tmp_path, bad, where)
+
+
+def test_disturbance_tolerance_reads_d_alone(plants, planar_design, study):
+    """analyze's first-order tolerance is of d[k]: the start columns stay out of its Σ."""
+    from bipedctl.gait import load_gait
+    from bipedctl.poincare.margins import disturbance_tolerance
+
+    plain, started = plants
+    xi = planar_design(0.4, 15).xi
+    friction = load_gait(study.paths["gait"]).friction
+    a, b = (disturbance_tolerance(p, xi, friction, every=8) for p in (plain, started))
+    assert b.sigma == pytest.approx(a.sigma, rel=1e-9)

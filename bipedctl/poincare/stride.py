@@ -510,7 +510,8 @@ class PoincarePlant:
 
     @property
     def disturbance_count(self) -> int:
-        """The columns of B: the channels, both impacts' full states, or the two touchdowns."""
+        """The columns of B: the channels, both impacts' full states, or the two touchdowns,
+        then the start error's n directions when ``start_weight`` > 0."""
         n = self.model.n
         base = {"impact_states": 4 * n, "ground_height": 2}.get(self.disturbances, len(self.channels))
         return base + (n if self.start_weight else 0)
