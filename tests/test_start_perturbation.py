@@ -33,6 +33,7 @@ def test_start_columns_are_one_stride_of_the_nonlinear_map(study, orbit, rng, di
     lin0, lin = plain(xi), started(xi)
     n = study.model.n
     assert lin.B.shape[1] == lin0.B.shape[1] + n == started.disturbance_count
+    assert started.disturbance_inputs == plain.disturbance_inputs == lin0.B.shape[1]
     np.testing.assert_array_equal(lin.B[:, :-n], lin0.B)
     np.testing.assert_array_equal(lin.dB[:, :, -n:], 0.0)  # the start does not move with ξ
     dv = rng.normal(size=n)

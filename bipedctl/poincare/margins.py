@@ -228,7 +228,7 @@ def disturbance_tolerance(plant: PoincarePlant, xi: np.ndarray, friction: float,
         return None
     U, d, _ = plant.balanced_chart()
     to_state = U * d[None, :]  # x − x* = U D s
-    B = lin.B[:, :len(plant.channels)]  # d[k] alone, without the start error's columns (start_weight)
+    B = lin.B[:, :plant.disturbance_inputs]  # d[k] alone, without the start error's columns
     sigma_x = to_state @ solve_discrete_lyapunov(lin.A, B @ B.T) @ to_state.T
     worst = max(((float(np.sqrt(c @ sigma_x @ c)), float(np.linalg.norm(D)), stance, name, t)
                  for stance, name, t, c, D in _stride_rows(plant, xi, friction, every)),

@@ -509,12 +509,17 @@ class PoincarePlant:
             raise ValueError(f"unknown output {self.output!r}")
 
     @property
+    def disturbance_inputs(self) -> int:
+        """The columns of B that are d[k]: the channels, both impacts' full states, or the
+        two touchdowns. They come first in B."""
+        return {"impact_states": 4 * self.model.n, "ground_height": 2}.get(self.disturbances,
+                                                                           len(self.channels))
+
+    @property
     def disturbance_count(self) -> int:
-        """The columns of B: the channels, both impacts' full states, or the two touchdowns,
-        then the start error's n directions when ``start_weight`` > 0."""
-        n = self.model.n
-        base = {"impact_states": 4 * n, "ground_height": 2}.get(self.disturbances, len(self.channels))
-        return base + (n if self.start_weight else 0)
+        """All columns of B: d[k]'s, then the start error's n directions when
+        ``start_weight`` > 0."""
+        return self.disturbance_inputs + (self.model.n if self.start_weight else 0)
 
     def start_directions(self) -> np.ndarray:
         """E (2n × n): the section state's velocity components, the directions of a start
