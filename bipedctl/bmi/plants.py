@@ -69,10 +69,12 @@ class StackedPlant:
     Then ρ(A) = max_j ρ(A_j) and ‖T_dc‖²_H2 = Σ_j ‖T_j‖²_H2, so the exponential step (25)
     with this A gives one Δξ and one common margin µ with (1−µ)W − ÂWÂᵀ ⪰ 0 certifying every
     model at once (a block-diagonal W, one W_j per model, is one of its solutions), and the
-    H2 step bounds the sum of the models' H2 norms. ``names`` label the models."""
+    H2 step bounds the sum of the models' H2 norms. ``names`` label the models; ``weights``
+    w_j scale each model's B (‖T_dc‖²_H2 = Σ_j w_j² ‖T_j‖²_H2; default 1)."""
 
     plants: list
     names: list[str]
+    weights: list[float] | None = None
 
     @property
     def free(self) -> np.ndarray:
@@ -83,4 +85,8 @@ class StackedPlant:
 
     def __call__(self, xi: np.ndarray) -> Linearization:
         lins = self.models(xi)
-        return Linearization(*(block_diagonal([getattr(ln, k) for ln in lins]) for k in ("A", "B", "C", "dA", "dB")))
+        w = np.ones(len(lins)) if self.weights is None else self.weights
+        pairs = list(zip(w, lins, strict=True))
+        return Linearization(block_diagonal([ln.A for ln in lins]), block_diagonal([wj * ln.B for wj, ln in pairs]),
+                             block_diagonal([ln.C for ln in lins]), block_diagonal([ln.dA for ln in lins]),
+                             block_diagonal([wj * ln.dB for wj, ln in pairs]))

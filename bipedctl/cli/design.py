@@ -87,7 +87,7 @@ def _models_report(plant, xi: np.ndarray) -> dict | None:
         return None
     out = {}
     for name, p, lin in zip(plant.names, plant.plants, plant.models(xi), strict=True):
-        out[name] = {"spectral_radius": spectral_radius(lin.A)}
+        out[name] = {"spectral_radius": spectral_radius(lin.A), "h2_norm": lin.h2_norm()}
         if hasattr(p, "report"):  # a measured model: its fixed point at this ξ
             out[name]["fixed_point"] = p.report(xi).__dict__
     return out
@@ -223,9 +223,11 @@ def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, override
     write_atomic(out / "controller.yaml", controller_yaml(st.layout, res.xi))
     models = {"initial": _models_report(plant, st.layout.xi0), "final": _models_report(plant, res.xi)}
     if models["final"]:
-        console.print("models: " + ", ".join(f"{k} ρ {v['spectral_radius']:.4f}" for k, v in models["final"].items()))
+        console.print("models: " + ", ".join(f"{k} ρ {v['spectral_radius']:.4f} H2 {v['h2_norm']:.4g}"
+                                             for k, v in models["final"].items()))
     report = res.to_dict() | {"study": st.spec.name, "settings": cfg.model_dump(),
-                              "design_models": models if models["final"] else None,
+                              ("h2_terms" if kind == "h2" and st.spec.h2_terms else "design_models"):
+                                  models if models["final"] else None,
                               "matched_channels": matched, "direct": direct,
                               "xi": st.layout.named(res.xi), "free": [st.layout.names[k] for k in plant.free],
                               "seconds": time.perf_counter() - t0,

@@ -97,13 +97,17 @@ class Study:
             self._plant = (orbit, self._build_plant(orbit, self.layout))
         return self._plant[1]
 
-    def _build_plant(self, orbit: Orbit, layout: ControllerLayout) -> PoincarePlant:
-        margins = self.spec.output == "contact_margins"
-        slow = self.spec.persistent_disturbance
-        plant = PoincarePlant(self.model, orbit, layout, output="state" if margins else self.spec.output,
-                              disturbances=self.spec.disturbance_channels,
+    def _build_plant(self, orbit: Orbit, layout: ControllerLayout, term=None) -> PoincarePlant:
+        """The study's plant, or (``term``, an H2Term) that term's channels → output on the
+        same law and orbit (white d[k], no start columns)."""
+        own = term is None
+        output = self.spec.output if own else term.output
+        margins = output == "contact_margins"
+        slow = self.spec.persistent_disturbance if own else None
+        plant = PoincarePlant(self.model, orbit, layout, output="state" if margins else output,
+                              disturbances=self.spec.disturbance_channels if own else term.disturbance_channels,
                               persistent=(slow.weight, slow.correlation) if slow else (0.0, 0.0),
-                              start_weight=self.spec.start_perturbation or 0.0)
+                              start_weight=(self.spec.start_perturbation or 0.0) if own else 0.0)
         if margins:  # the rows at the study's starting ξ (see margin_output)
             from bipedctl.gait import load_gait
             from bipedctl.poincare.margins import margin_output
@@ -149,6 +153,14 @@ class Study:
         ``across_models`` is set; for H2 with ``h2.matched_channels``, the rigid map with the
         models' touchdown mismatches as channels (re-measured between rounds)."""
         rigid = self.plant(orbit)
+        if kind == "h2" and self.spec.h2_terms:
+            from bipedctl.bmi.plants import StackedPlant
+
+            terms = self.spec.h2_terms
+            plants = [rigid] + [self._build_plant(orbit, self.layout, t) for t in terms]
+            names = [f"{self.spec.disturbance_channels}→{self.spec.output}",
+                     *(f"{t.disturbance_channels}→{t.output}" for t in terms)]
+            return StackedPlant(plants, names, [1.0, *(t.weight for t in terms)]), []
         if kind == "h2" and self.spec.h2.matched_channels:
             from bipedctl.poincare.measured import MatchedChannels
 

@@ -140,6 +140,24 @@ class PersistentDisturbance(Strict):
     correlation: float = Field(0.99, ge=0, lt=1)
 
 
+Channels = Literal["velocities", "impact_states", "ground_height"]
+Output = Literal["com_velocity", "state", "contact_margins"]
+
+
+class H2Term(Strict):
+    """One more term of Problem 2's objective on the same rigid stride map: with terms j,
+    ‖T‖² = ‖T_study‖² + Σ_j weight_j² ‖T_j‖², T_j from the term's d[k] channels to its
+    output (the study's own ``disturbance_channels`` → ``output`` is the first term). One A,
+    so one ρ: the terms are a stacked plant (bmi.plants.StackedPlant) whose models share ξ.
+    E.g. the contact margins under impact-state errors, and the whole state under touchdown
+    heights, which holds the walk's shift on stairs (the DC gain (I − A)⁻¹B) that the
+    margin output alone leaves free."""
+
+    disturbance_channels: Channels
+    output: Output
+    weight: PositiveFloat = 1.0
+
+
 class StudySpec(Strict):
     name: str
     robot: str
@@ -152,11 +170,13 @@ class StudySpec(Strict):
     # impact), "impact_states" (every state component after both impacts: the gain from an
     # impact model's error, positions included, to the next stride) or "ground_height" (the
     # ground at each touchdown higher or lower than the stance foot; see PoincarePlant)
-    disturbance_channels: Literal["velocities", "impact_states", "ground_height"] = "velocities"
+    disturbance_channels: Channels = "velocities"
     # H2 performance output c = C x: the COM velocity (the paper's), the whole state, or the
     # within-step contact margins' relative use (friction cone and normal force along both
     # stance phases, bipedctl/poincare/margins.py: margin_output)
-    output: Literal["com_velocity", "state", "contact_margins"] = "com_velocity"
+    output: Output = "com_velocity"
+    # more terms of the H2 objective, each its own channels → output on the same stride map
+    h2_terms: list[H2Term] = []
     persistent_disturbance: PersistentDisturbance | None = None  # white d[k] alone when absent
     # The error a walk starts from, besides d[k]: a velocity error δq̇ of the section state
     # (x₀ = x* + (0, δq̇), the robustness matrix's start), weighed against d[k]'s unit
@@ -186,6 +206,10 @@ class StudySpec(Strict):
             if self.h2.across_models or self.h2.matched_channels:
                 errs.append(("persistent_disturbance", "not with h2.across_models or h2.matched_channels "
                              "(their stacked models' d[k] is white)"))
+        if self.h2_terms and (self.h2.across_models or self.h2.matched_channels):
+            errs.append(("h2_terms", "not with h2.across_models or h2.matched_channels (one stacking at a time)"))
+        if self.h2_terms and self.persistent_disturbance is not None:
+            errs.append(("h2_terms", "not with persistent_disturbance (the stacked terms' d[k] is white)"))
         if self.start_perturbation is not None and self.persistent_disturbance is not None:
             errs.append(("start_perturbation", "not with persistent_disturbance (whose direction spans "
                          "the d[k] channels only)"))
