@@ -84,6 +84,8 @@ def test_design_h2_with_terms_through_the_cli(tmp_path, orbit):
         own, term = rep["h2_terms"][stage].values()
         assert own["h2_norm"] ** 2 + 0.25 * term["h2_norm"] ** 2 == pytest.approx(rep[stage]["h2_norm"] ** 2, rel=1e-8)
     assert "design_models" not in rep
+    eig = [tuple(e) for e in rep["final"]["eigenvalues"]]
+    assert len(set(eig)) == len(eig)  # the stride map's spectrum once, not once per term
 
 
 @pytest.mark.parametrize(("changes", "where"), [

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, get_args
 
@@ -207,6 +208,10 @@ def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, override
     res.initial = Evaluation.of(initial)
     res.iterations = history
     final = plant(res.xi)
+    if kind == "h2" and st.spec.h2_terms:  # every term is one stride map: its eigenvalues once, not per term
+        initial, final = plant.plants[0](st.layout.xi0), plant.plants[0](res.xi)
+        res.initial, res.final = (replace(e, eigenvalues=Evaluation.of(lin).eigenvalues)
+                                  for e, lin in ((res.initial, initial), (res.final, final)))
     console.print(eigen_table("final dominant eigenvalues", res.final))
     console.print(f"[bold]{res.status}[/]: {res.reason}; ρ {res.initial.spectral_radius:.4f} → "
                   f"{res.final.spectral_radius:.4f}, H2 {res.initial.h2_norm:.4g} → {res.final.h2_norm:.4g}")
