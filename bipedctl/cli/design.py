@@ -22,7 +22,7 @@ from bipedctl.bmi.iterate import (
     design_h2,
     design_h2_rounds,
 )
-from bipedctl.bmi.linear import eigenvalues, h2_norm, spectral_radius
+from bipedctl.bmi.linear import dominant_eigenvalues, eigenvalues, h2_norm, spectral_radius
 from bipedctl.bmi.nonsmooth import NonsmoothExpStep, ReducedExpStep, ReducedH2Step
 from bipedctl.bmi.stride import StrideNoise, StrideProblem, design_stride
 from bipedctl.cli.analyze import OutOpt, StudyArg, eigen_table
@@ -208,17 +208,19 @@ def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, override
     res.initial = Evaluation.of(initial)
     res.iterations = history
     final = plant(res.xi)
-    if kind == "h2" and st.spec.h2_terms:  # every term is one stride map: its eigenvalues once, not per term
-        initial, final = plant.plants[0](st.layout.xi0), plant.plants[0](res.xi)
-        res.initial, res.final = (replace(e, eigenvalues=Evaluation.of(lin).eigenvalues)
-                                  for e, lin in ((res.initial, initial), (res.final, final)))
+    spectra = {"initial": initial.A, "designed": final.A}
+    if kind == "h2" and st.spec.h2_terms:  # every term is one stride map: the stack's first block, once
+        n = initial.A.shape[0] // len(plant.plants)
+        spectra = {k: A[:n, :n] for k, A in spectra.items()}
+        res.initial, res.final = (replace(e, eigenvalues=[[float(z.real), float(z.imag)]
+                                                          for z in dominant_eigenvalues(A, k=6)])
+                                  for e, A in ((res.initial, spectra["initial"]), (res.final, spectra["designed"])))
     console.print(eigen_table("final dominant eigenvalues", res.final))
     console.print(f"[bold]{res.status}[/]: {res.reason}; ρ {res.initial.spectral_radius:.4f} → "
                   f"{res.final.spectral_radius:.4f}, H2 {res.initial.h2_norm:.4g} → {res.final.h2_norm:.4g}")
     out.mkdir(parents=True, exist_ok=True)
     target = getattr(cfg, "target_rho", None)
-    eigenvalue_plot(out / "eigenvalues.png", {"initial": eigenvalues(initial.A),
-                                              "designed": eigenvalues(final.A)}, target=target)
+    eigenvalue_plot(out / "eigenvalues.png", {k: eigenvalues(A) for k, A in spectra.items()}, target=target)
     design_progress_plot(out / "progress.png", [r.__dict__ for r in history], target=target,
                          initial={"spectral_radius": res.initial.spectral_radius, "h2_norm": res.initial.h2_norm})
     gains_plot(out / "gains.png", [(f"{b.phase} stance, {b.subsystem}: {b.kind}", m0, m1, rows, cols, b.free)
