@@ -98,3 +98,37 @@ def test_design_law_adds_the_schedule_to_a_designed_controller(tmp_path, study, 
         r = runner.invoke(app, ["design", "law", study_file, "--from", str(src), "--out", str(bad), *args])
         assert r.exit_code == 2 and "Traceback" not in r.output, r.output
         assert not bad.exists()
+
+
+def test_h2_stage_designs_under_the_study_schedule(tmp_path, study, orbit, planar_design):
+    """A study's ``h2.rate_gain_schedule`` is put in the starting design's law before the H2
+    stage: the report's starting ρ is that law's map's at the start's ξ, and the written
+    controller carries the schedule; a bad schedule is bad input (exit 2, nothing written)."""
+    import json
+
+    import yaml
+    from specs import assert_bad_study, study_spec
+    from typer.testing import CliRunner
+
+    from bipedctl.bmi.linear import spectral_radius
+    from bipedctl.cli.main import app
+
+    src = tmp_path / "exp"
+    src.mkdir()
+    xi = planar_design(0.8, 10).xi
+    (src / "controller.yaml").write_text(controller_yaml(study.layout, xi))
+    gentle = {"start": 0.8, "fraction": 0.2}
+    path = tmp_path / "study.yaml"
+    path.write_text(yaml.safe_dump(study_spec("biped2d-exp") | {"h2": {
+        "method": "bfgs", "bfgs_iterations": 2, "max_rho": 0.95, "rate_gain_schedule": gentle}}))
+    out = tmp_path / "h2"
+    r = CliRunner().invoke(app, ["design", "h2", str(path), "--from", str(src), "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    assert load_controller(out / "controller.yaml").rate_gain_schedule == RateGainSchedule(**gentle)
+    report = json.loads((out / "report.json").read_text())
+    rho = spectral_radius(PoincarePlant(study.model, orbit, study.layout.with_options(rate_gain_schedule=gentle))(xi).A)
+    assert report["initial"]["spectral_radius"] == pytest.approx(rho, rel=1e-9)
+    assert spectral_radius(PoincarePlant(study.model, orbit, study.layout)(xi).A) != pytest.approx(rho, rel=1e-3)
+    assert report["settings"]["rate_gain_schedule"] == gentle
+    assert_bad_study(tmp_path, {"h2": {"rate_gain_schedule": {"start": 0.0, "fraction": 0.3}}}, "rate_gain_schedule",
+                     base="biped2d-exp")

@@ -72,6 +72,9 @@ def run_design(kind: str, study: Path | None, out: Path, start: Path | None, ove
     """One exp or H2 design of a study into ``out`` (report, controller, plot, checkpoint);
     raises typer.Exit(1) when it does not converge."""
     st = Study.open(study, start)
+    schedule = st.spec.h2.rate_gain_schedule
+    if kind == "h2" and schedule is not None:  # the stage's own law option, before any plant
+        st = st.with_law(rate_gain_schedule=schedule.model_dump())
     t0 = time.perf_counter()
     orbit = st.orbit_or_exit()
     plant, pools = st.design_plant(orbit, kind)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +45,10 @@ class Study:
         if spec.orbit:
             paths["orbit"] = root / spec.orbit
         return cls(spec, paths, model, layout)
+
+    def with_law(self, **options) -> Study:
+        """This study with other options of its law (ControllerLayout.with_options), ξ unchanged."""
+        return replace(self, layout=self.layout.with_options(**options))
 
     def orbit(self, log=None) -> Orbit:
         """The study's orbit, on a grid fine enough for the controller's initial gains: when

@@ -7,6 +7,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, PositiveInt
 
+from bipedctl.config.controller import RateGainSchedule
 from bipedctl.config.loader import config_path, load_spec
 
 
@@ -72,6 +73,10 @@ class H2Design(Strict):
     # bfgs: weight of a log barrier on ρ < max_rho, in units of the start's H2² (0: the hard
     # cap; the optimum then sits on the cap, where each line search bisects against it)
     barrier: float = Field(0.0, ge=0)
+    # the rate-gain schedule the H2 stage puts in the starting design's law before it designs
+    # (None: the start's own law), as `design law --rate-gain-start` would: an exp design
+    # without it, then the H2 stage with it, in two stages (studies/biped3d-exp.yaml)
+    rate_gain_schedule: RateGainSchedule | None = None
 
 
 class StrideDesign(Strict):

@@ -13,15 +13,24 @@ gait: ../gaits/biped3d-0.6.yaml
 controller: ../controllers/biped3d.yaml
 orbit: ../orbits/biped3d-0.6.npz
 exp: {w: 5.0, max_iter: 20, target_rho: 0.7}
-# H2: Problem 2 with d[k] the ground's height at the two touchdowns of a stride and the whole
-# state as the output (the touchdown study's H2 stage, studies/biped3d-touchdown.yaml, on the
-# paper's law), by BFGS with ρ kept ≤ 0.65: 730.8 → 75.1 from the exp design. Soft ground sinks
-# the stance foot by millimetres, so every touchdown meets another height than the rigid
-# model's. The paper's own H2 problem (post-impact velocities to the COM velocity,
-# studies/biped3d-h2-paper.yaml: 8.012 → 4.696 at ρ 0.609 by the BMI) moves ξ to where the exp
-# design's MuJoCo walks fall. In the default matrix (results/robustness-biped3d, 10 trials)
-# this H2 design walks 12 of the 24 cells at fall rate 0, among them every compliant ground but
-# k = 1e6, where the exp design walks 4 and the paper-H2 design none.
-output: state
-disturbance_channels: ground_height
-h2: {method: bfgs, max_rho: 0.65, bfgs_iterations: 60}
+# H2 (two stages from here: `design exp`, then `design h2 --from` it): the exp design's ξ under
+# the law with the rate-gain schedule (g₀ 0.1 over 30% of each phase: K_v low right after an
+# impact, where the references move fastest and the rate gains unload the new stance foot;
+# ρ 0.649 → 0.774), then Problem 2 with two terms on that map, by BFGS with ρ ≤ 0.65:
+# - d[k] every state component after both impacts, the within-step contact margins' relative
+#   use (friction cone and normal force along both stances) as output: an impact model's error
+#   should not close a margin;
+# - d[k] the touchdown heights, the whole state as output, at weight 0.5: the walk's shift on
+#   stairs or sunk-in ground (the DC gain (I − A)⁻¹B), which the margin output leaves free.
+# From session 27 to 35 the H2 stage was the second term alone on the paper's law (now
+# studies/biped3d-h2-touchdown.yaml; 12 of the robustness matrix's 24 cells); this two-term
+# design from the scheduled H2 design passed 20 (results/README.md, session 34).
+disturbance_channels: impact_states
+output: contact_margins
+h2_terms:
+  - {disturbance_channels: ground_height, output: state, weight: 0.5}
+h2:
+  method: bfgs
+  max_rho: 0.65
+  bfgs_iterations: 60
+  rate_gain_schedule: {start: 0.1, fraction: 0.3}
