@@ -22,7 +22,7 @@ exp: {w: 5.0, max_iter: 20, target_rho: 0.7}
 #   should not close a margin;
 # - d[k] the touchdown heights, the whole state as output, at weight 0.5: the walk's shift on
 #   stairs or sunk-in ground (the DC gain (I − A)⁻¹B), which the margin output leaves free.
-# From session 27 to 35 the H2 stage was the second term alone on the paper's law (now
+# In sessions 27–34 the H2 stage was the second term alone on the paper's law (now
 # studies/biped3d-h2-touchdown.yaml; 12 of the robustness matrix's 24 cells); this two-term
 # design from the scheduled H2 design passed 20 (results/README.md, session 34).
 disturbance_channels: impact_states

@@ -9,7 +9,7 @@ gait: ../gaits/biped3d-0.6.yaml
 controller: ../controllers/biped3d-guarded.yaml
 orbit: ../orbits/biped3d-0.6.npz
 exp: {w: 5.0, max_iter: 20, target_rho: 0.7}
-# the default study's H2 stage (ground heights at touchdown to the whole state, BFGS, ρ ≤ 0.65)
+# the touchdown H2 stage (studies/biped3d-h2-touchdown.yaml: ground heights at touchdown to the whole state, BFGS, ρ ≤ 0.65)
 output: state
 disturbance_channels: ground_height
 h2: {method: bfgs, max_rho: 0.65, bfgs_iterations: 60}

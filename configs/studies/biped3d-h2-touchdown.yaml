@@ -1,4 +1,4 @@
-# The default study's H2 stage from session 27 to 35 (results/biped3d-h2-touchdown): Problem 2
+# The default study's H2 stage in sessions 27–34 (results/biped3d-h2-touchdown): Problem 2
 # with d[k] the touchdown heights and the whole state as output, on the paper's law, from the
 # default exp design. The chains of sessions 31–34 start from it (biped3d-h2-rate-schedule,
 # the margin studies). Its exp section is the default study's.

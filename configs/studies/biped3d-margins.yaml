@@ -2,14 +2,14 @@
 # Problem 2 with d[k] the post-impact velocities of the L→R impact and the output c the
 # within-step contact margins' relative use δm/m (friction cone and normal force at every 8th
 # node of both stance phases, bipedctl/poincare/margins.py: margin_output, its rows taken at
-# the starting ξ), by BFGS at ρ ≤ 0.65. It starts from the default H2 design with the
-# schedule added (g₀ 0.1 over 30% of each phase):
-#   bipedctl design law --from results/biped3d-h2 --rate-gain-start 0.1 --rate-gain-fraction 0.3 \
-#     --out results/biped3d-h2-rate-schedule
+# the starting ξ), by BFGS at ρ ≤ 0.65. It starts from the touchdown H2 design (the default
+# study's H2 stage in sessions 27–34) with the schedule added (g₀ 0.1 over 30% of each phase):
+#   bipedctl design law configs/studies/biped3d-h2-touchdown.yaml --from results/biped3d-h2-touchdown \
+#     --rate-gain-start 0.1 --rate-gain-fraction 0.3 --out results/biped3d-h2-rate-schedule
 #   bipedctl design h2 configs/studies/biped3d-margins.yaml --from results/biped3d-h2-rate-schedule \
 #     --out results/biped3d-margins-h2
 # The first-order impact-velocity tolerance (bipedctl analyze: the d[k] std at which the worst
-# margin's spread equals the margin) goes 0.0037 (default H2) → 0.0084 (with the schedule) →
+# margin's spread equals the margin) goes 0.0037 (touchdown H2) → 0.0084 (with the schedule) →
 # 0.097 rad/s here.
 name: biped3d-margins
 robot: ../robots/biped3d.yaml
