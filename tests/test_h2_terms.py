@@ -35,6 +35,8 @@ def test_weighted_stack_sums_the_weighted_h2_norms_and_their_gradients(rng):
     unweighted = StackedPlant([a, b], ["a", "b"])(xi)
     np.testing.assert_array_equal(lin.A, unweighted.A)
     np.testing.assert_array_equal(lin.C, unweighted.C)
+    for j, single in enumerate((la, lb)):  # each model's own block, whatever the sizes before it
+        np.testing.assert_array_equal(stack.model_block(lin.A, j), single.A)
 
 
 def _study_with_terms(tmp_path, **changes):

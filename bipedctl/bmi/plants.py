@@ -83,8 +83,14 @@ class StackedPlant:
     def models(self, xi: np.ndarray) -> list[Linearization]:
         return [p(xi) for p in self.plants]
 
+    def model_block(self, A: np.ndarray, j: int) -> np.ndarray:
+        """Model j's diagonal block A_j of a stacked state matrix A from :meth:`__call__`."""
+        start = sum(self._sizes[:j])
+        return A[start: start + self._sizes[j], start: start + self._sizes[j]]
+
     def __call__(self, xi: np.ndarray) -> Linearization:
         lins = self.models(xi)
+        self._sizes = [ln.A.shape[0] for ln in lins]  # the blocks' layout, for model_block
         w = np.ones(len(lins)) if self.weights is None else self.weights
         pairs = list(zip(w, lins, strict=True))
         return Linearization(block_diagonal([ln.A for ln in lins]), block_diagonal([wj * ln.B for wj, ln in pairs]),

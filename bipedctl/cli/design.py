@@ -213,8 +213,7 @@ def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, override
     final = plant(res.xi)
     spectra = {"initial": initial.A, "designed": final.A}
     if kind == "h2" and st.spec.h2_terms:  # every term is one stride map: the stack's first block, once
-        n = initial.A.shape[0] // len(plant.plants)
-        spectra = {k: A[:n, :n] for k, A in spectra.items()}
+        spectra = {k: plant.model_block(A, 0) for k, A in spectra.items()}
         res.initial, res.final = (replace(e, eigenvalues=[[float(z.real), float(z.imag)]
                                                           for z in dominant_eigenvalues(A, k=6)])
                                   for e, A in ((res.initial, spectra["initial"]), (res.final, spectra["designed"])))
