@@ -23,8 +23,10 @@ exp: {w: 5.0, max_iter: 20, target_rho: 0.7}
 # - d[k] the touchdown heights, the whole state as output, at weight 0.5: the walk's shift on
 #   stairs or sunk-in ground (the DC gain (I − A)⁻¹B), which the margin output leaves free.
 # In sessions 27–34 the H2 stage was the second term alone on the paper's law (now
-# studies/biped3d-h2-touchdown.yaml; 12 of the robustness matrix's 24 cells); this two-term
-# design from the scheduled H2 design passed 20 (results/README.md, session 34).
+# studies/biped3d-h2-touchdown.yaml; 12 of the robustness matrix's 24 cells). From the exp
+# design: ρ 0.774 → 0.474, H2 920.6 → 153.6 (27 s); 17 of the 24 cells at fall rate 0, 10 trials
+# (results/robustness-biped3d-h2; the same terms from the scheduled touchdown design: 20, on 5
+# trials in the rigid cells; results/README.md, sessions 34 and 35).
 disturbance_channels: impact_states
 output: contact_margins
 h2_terms:
