@@ -317,11 +317,9 @@ def run_stride(study: Path | None, start: Path, out: Path, overrides: dict) -> N
     orbit = st.orbit_or_exit()
     xi = st.layout.xi0
     cfg = st.spec.stride.model_copy(update={k: v for k, v in overrides.items() if v is not None})
-    if cfg.impact_correction is None:
-        layout, plant = st.layout, st.plant(orbit)
-    else:  # the correction changes the map the stage starts from
-        layout = st.layout.with_options(impact_correction=cfg.impact_correction)
-        plant = st.plant(orbit, layout)
+    if cfg.impact_correction is not None:  # the correction changes the map the stage starts from
+        st = st.with_law(impact_correction=cfg.impact_correction)
+    layout, plant = st.layout, st.plant(orbit)
     scale = RobotScale.of(st.model.spec)
     rate, length = 1 / scale.ratio("t"), scale.ratio("L")
     noise = StrideNoise(impact=(cfg.impact_noise[0], cfg.impact_noise[1] * rate), ground=cfg.ground_noise * length,
