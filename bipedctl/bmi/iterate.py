@@ -32,9 +32,12 @@ class Evaluation:
     def of(cls, lin: Linearization) -> Evaluation:
         if not np.all(np.isfinite(lin.A)):  # a measured model that fell or missed its fixed point
             return cls(float("inf"), [], float("inf"))
-        ev = dominant_eigenvalues(lin.A, k=6)
-        return cls(spectral_radius(lin.A), [[float(e.real), float(e.imag)] for e in ev],
-                   lin.h2_norm())
+        return cls(spectral_radius(lin.A), cls.dominant(lin.A), lin.h2_norm())
+
+    @staticmethod
+    def dominant(A: np.ndarray) -> list[list[float]]:
+        """The six dominant eigenvalues of A as [re, im], as reports list them."""
+        return [[float(e.real), float(e.imag)] for e in dominant_eigenvalues(A, k=6)]
 
 
 @dataclass(frozen=True)

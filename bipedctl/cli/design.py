@@ -22,7 +22,7 @@ from bipedctl.bmi.iterate import (
     design_h2,
     design_h2_rounds,
 )
-from bipedctl.bmi.linear import dominant_eigenvalues, eigenvalues, h2_norm, spectral_radius
+from bipedctl.bmi.linear import eigenvalues, h2_norm, spectral_radius
 from bipedctl.bmi.nonsmooth import NonsmoothExpStep, ReducedExpStep, ReducedH2Step
 from bipedctl.bmi.stride import StrideNoise, StrideProblem, design_stride
 from bipedctl.cli.analyze import OutOpt, StudyArg, eigen_table
@@ -214,8 +214,7 @@ def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, override
     spectra = {"initial": initial.A, "designed": final.A}
     if kind == "h2" and st.spec.h2_terms:  # every term is one stride map: the stack's first block, once
         spectra = {k: plant.model_block(A, 0) for k, A in spectra.items()}
-        res.initial, res.final = (replace(e, eigenvalues=[[float(z.real), float(z.imag)]
-                                                          for z in dominant_eigenvalues(A, k=6)])
+        res.initial, res.final = (replace(e, eigenvalues=Evaluation.dominant(A))
                                   for e, A in ((res.initial, spectra["initial"]), (res.final, spectra["designed"])))
     console.print(eigen_table("final dominant eigenvalues", res.final))
     console.print(f"[bold]{res.status}[/]: {res.reason}; ρ {res.initial.spectral_radius:.4f} → "
