@@ -94,6 +94,12 @@ class ControllerSpec(Strict):
     # the rate gains lowered at the start of each phase (bipedctl.control.schedule); None: K_v
     # throughout, as in the paper
     rate_gain_schedule: RateGainSchedule | None = None
+    # how the references q_d(θ), ψ_d(θ) continue past the orbit's θ range (a touchdown later
+    # or a start earlier than the orbit's, bipedctl.sim.law): "linear", at the end's rate
+    # dq_d/dθ (a late swing foot keeps its landing motion), or "quadratic", with the end's
+    # d²q_d/dθ² too (what every controller file meant before the option; on the 3D default
+    # gait it drives the landing swing leg 2–3 rad/s off for a touchdown 4% of a step late)
+    reference_extension: Literal["linear", "quadratic"] = "quadratic"
 
     @model_validator(mode="after")
     def _correction_needs_outputs(self) -> ControllerSpec:

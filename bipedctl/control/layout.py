@@ -326,5 +326,7 @@ def controller_yaml(layout: ControllerLayout, xi: np.ndarray) -> str:
                                    exclude_none=True)
     if layout.stride:
         extra["stride_feedback"] = True
+    if layout.spec.reference_extension != "quadratic":  # files without the key mean quadratic
+        extra["reference_extension"] = layout.spec.reference_extension
     return yaml.safe_dump({"family": layout.spec.family, "kp": layout.spec.kp,
                            "kd": layout.spec.kd, **extra, "subsystems": subs}, sort_keys=False)

@@ -25,7 +25,8 @@ def _reference_data(model: RobotModel, ph, velocities: bool, refine: int = 16, p
     orbit to second order at the nodes. A cubic spline through the nodes alone is poor at
     the phase ends, where the post-impact transient is fast (its dq_d/dθ was 4e-4 off at
     θ⁺ on the planar gait, 1% in the law's Jacobian). Beyond the orbit's θ range (perturbed
-    steps) the references continue as second-order Taylor polynomials."""
+    steps) the references continue as second-order Taylor polynomials (a controller's
+    ``reference_extension: linear`` then replaces them by tangents, :func:`_tangent_beyond`)."""
     n = model.n
     q, v, a = cs.MX.sym("q", n), cs.MX.sym("v", n), cs.MX.sym("a", n)
     psi = model.global_variables(q)
@@ -64,6 +65,16 @@ def _taylor_extended(sp, grid: np.ndarray, lo: float, hi: float) -> np.ndarray:
     return out
 
 
+def _tangent_beyond(spline: cs.Function, th: cs.MX, lo: float, hi: float) -> cs.MX:
+    """spline(θ) on [lo, hi]; beyond, its tangent line at the nearer end (a controller's
+    ``reference_extension: linear``). The spline itself is left as the quadratic extension
+    shaped it, so inside the range the two laws are the same function."""
+    t = cs.MX.sym("t")
+    ends = cs.Function("ends", [t], [spline(t), cs.jacobian(spline(t), t)])
+    (s_lo, d_lo), (s_hi, d_hi) = ends(lo), ends(hi)
+    return cs.if_else(th > hi, s_hi + d_hi * (th - hi), cs.if_else(th < lo, s_lo + d_lo * (th - lo), spline(th)))
+
+
 def _clip(v, lo, hi):
     """np.clip for CasADi expressions (the blends of the correction and the stride feedback)."""
     return cs.fmin(cs.fmax(v, lo), hi)
@@ -88,7 +99,11 @@ class PhaseLaw:
         spline = cs.interpolant(f"desired_{stance}", "bspline", [ext], data.ravel(order="C"))
         th, th_d = cs.MX.sym("theta"), cs.MX.sym("theta_dot")
         psi, psi_v = cs.MX.sym("psi", ng), cs.MX.sym("psi_dot", ng)
-        ref = spline(th)
+        if layout.spec.reference_extension == "linear":
+            theta = ph.theta()
+            ref = _tangent_beyond(spline, th, float(theta[0]), float(theta[-1]))
+        else:
+            ref = spline(th)
         pos_ref, vel_ref = ref[: n + ng], ref[n + ng:]
         e = cs.vertcat(q, psi) - pos_ref
         if layout.family == "output_pd":
