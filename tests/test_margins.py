@@ -131,18 +131,30 @@ def _worst_row(plant, xi, tol, every=2):
                 if (stance, name, t) == (tol.stance, tol.margin, tol.time))
 
 
-def test_disturbance_tolerance_is_the_stationary_spread_of_the_worst_margin(planar_plant, planar_design, rng):
+@pytest.fixture(scope="module", params=["velocities", "impact_states", "ground_height"])
+def channel_plant(request, planar_plant, study, orbit):
+    """The planar plant with each kind of d[k] (the same A: only B and the direct rows differ)."""
+    from bipedctl.poincare import PoincarePlant
+
+    if request.param == "velocities":
+        return planar_plant
+    return PoincarePlant(study.model, orbit, study.layout, disturbances=request.param)
+
+
+def test_disturbance_tolerance_is_the_stationary_spread_of_the_worst_margin(channel_plant, planar_design, rng):
     """σ* = 1 / std(δm/m) per unit σ: against the sample spread of the linear stride recursion
     s⁺ = A s + B d, δm/m = c (U D s) + D d, over white d (D d uses the stride's own d, which
-    the state it starts from has not seen yet)."""
+    the state it starts from has not seen yet), for every kind of d[k]."""
     from bipedctl.poincare.margins import disturbance_tolerance
 
+    planar_plant = channel_plant
     xi = planar_design(0.4, 15).xi
     tol = disturbance_tolerance(planar_plant, xi, FRICTION)
-    assert tol is not None and tol.sigma > 0
+    assert tol is not None and tol.sigma > 0 and tol.disturbances == planar_plant.disturbances
     lin = planar_plant(xi)
     U, d, _ = planar_plant.balanced_chart()
     c, D = _worst_row(planar_plant, xi, tol)
+    assert D.size == lin.B.shape[1]
     c_s = c @ (U * d[None, :])
     s, used = np.zeros(lin.A.shape[0]), []
     for k in range(40_000):
@@ -152,6 +164,32 @@ def test_disturbance_tolerance_is_the_stationary_spread_of_the_worst_margin(plan
         s = lin.A @ s + lin.B @ dk
     assert np.std(used) == pytest.approx(1 / tol.sigma, rel=0.03)
     assert tol.direct == pytest.approx(np.linalg.norm(D), rel=1e-12)
+
+
+def test_direct_rows_compose_with_the_impact_into_the_state_rows(channel_plant, planar_design):
+    """Both impacts' states: d_L enters where Δ_RL(x) does, so a row's d_L part times the
+    impact's Jacobian is its row in x, and a left-stance row has no d_R part. Touchdown
+    heights: δ_start moves x along the touchdown shift, so its column is the x row times it;
+    the left stance does not see δ_mid (its end only)."""
+    from bipedctl.poincare.margins import _stride_rows
+
+    plant, xi = channel_plant, planar_design(0.4, 15).xi
+    nx = 2 * plant.model.n
+    _, J_RL = plant.impact("R", plant.x_star)
+    rows = list(_stride_rows(plant, xi, FRICTION, 8))
+    for stance, _, _, c, D in rows:
+        if plant.disturbances == "impact_states":
+            np.testing.assert_allclose(D[:nx] @ J_RL, c, rtol=1e-9, atol=1e-9 * np.abs(c).max())
+            if stance == "L":
+                assert not np.any(D[nx:])
+        elif plant.disturbances == "ground_height":
+            np.testing.assert_allclose(D[0], c @ plant.phases["R"].touchdown_shift, rtol=1e-9,
+                                       atol=1e-9 * np.abs(c).max())
+            if stance == "L":
+                assert D[1] == 0
+        else:
+            assert stance == "R" or not np.any(D)
+    assert any(np.any(D) for stance, *_, D in rows if stance == "R")
 
 
 def test_the_direct_part_matches_the_nonlinear_step(planar_plant, planar_design, rng):

@@ -74,6 +74,12 @@ def contact_models(st: Study, orbit, plant) -> dict:
     return out
 
 
+# the disturbance tolerance's wording by the study's channels (PoincarePlant.disturbances)
+TOLERANCE_UNITS = {"velocities": ("impact-velocity disturbances", " rad/s"),
+                   "impact_states": ("post-impact state disturbances (every component, both impacts)", ""),
+                   "ground_height": ("touchdown-height disturbances", " m")}
+
+
 @handles_bad_input
 def analyze(study: StudyArg = None,
             controller: Annotated[Path | None, typer.Option(help="Controller YAML (e.g. a design's).")] = None,
@@ -122,8 +128,9 @@ def analyze(study: StudyArg = None,
                       f"(cos {ph.phase_alignment:.3f} with it): a phase error of {ph.unloading_phase_error:.3g} rad "
                       f"unloads the foot ({ph.normal_force:.0f} N)", highlight=False)
     if tolerance is not None:
-        console.print(f"impact-velocity disturbances d\\[k] ~ N(0, σ²) per stride: to first order the worst margin's "
-                      f"standard deviation equals the margin at σ = {tolerance.sigma:.3g} rad/s ({tolerance.stance} "
+        what, unit = TOLERANCE_UNITS[tolerance.disturbances]
+        console.print(f"{what} d\\[k] ~ N(0, σ²) per stride: to first order the worst margin's "
+                      f"standard deviation equals the margin at σ = {tolerance.sigma:.3g}{unit} ({tolerance.stance} "
                       f"stance, {tolerance.margin}, {tolerance.time:.3f} s into the step); a 100-step walk reaches "
                       f"it at about σ/2.5 = {tolerance.sigma / 2.5:.2g}", highlight=False)
     if fragile.measured:

@@ -162,21 +162,36 @@ def start_phase_sensitivity(plant: PoincarePlant, xi: np.ndarray) -> list[StartP
     return out
 
 
+def _direct_inputs(plant: PoincarePlant, J_RL: np.ndarray, DL: np.ndarray, J_LR: np.ndarray) -> dict:
+    """Per stance, ∂x⁺/∂d: how the stride's own d[k] moves the phase's start state, by the
+    plant's disturbances (as PoincarePlant.stride adds them): the velocity channels after the
+    L→R impact; both impacts' states, d = (d_L, d_R); the two touchdown heights, δ_start
+    shifting x along the flow before Δ_RL and δ_mid the left stance's end before Δ_LR."""
+    nx = 2 * plant.model.n
+    if plant.disturbances == "impact_states":
+        eye, zero = np.eye(nx), np.zeros((nx, nx))
+        return {"L": np.hstack([eye, zero]), "R": np.hstack([J_LR @ DL, eye])}
+    if plant.disturbances == "ground_height":
+        w_start, w_mid = J_RL @ plant.phases["R"].touchdown_shift, J_LR @ plant.phases["L"].touchdown_shift
+        return {"L": np.column_stack([w_start, np.zeros(nx)]), "R": np.column_stack([J_LR @ DL @ w_start, w_mid])}
+    B0 = np.eye(nx)[:, plant.channels]
+    return {"L": np.zeros_like(B0), "R": B0}
+
+
 def _stride_rows(plant: PoincarePlant, xi: np.ndarray, friction: float, every: int):
     """Per margin node of the stride after the section state x (left stance from Δ_RL(x),
     right stance from Δ_LR(φ_L(Δ_RL(x))), to first order): (stance, "friction" or "normal
-    force", t, the row of δm/m in x (2n), the row of δm/m in the post-impact velocity error d
-    of the right stance's start: the channels of d[k], zero in the left stance)."""
+    force", t, the row of δm/m in x (2n), the row of δm/m in the stride's own d[k]
+    (:func:`_direct_inputs`; for the velocity channels zero in the left stance))."""
     _, J_RL = plant.impact("R", plant.x_star)
     DL, _ = plant.phases["L"].jacobian(xi, plant.free[:0])  # the transition only: no sensitivities
     _, J_LR = plant.impact("L", plant.phases["L"].end)
     into = {"L": J_RL, "R": J_LR @ DL @ J_RL}
-    B0 = np.eye(2 * plant.model.n)[:, plant.channels]
+    direct = _direct_inputs(plant, J_RL, DL, J_LR)
     for stance in ("L", "R"):
-        direct = B0 if stance == "R" else np.zeros_like(B0)
         for t, m_mu, r_mu, fn, r_n in _margin_rows(plant, stance, xi, friction, every):
             for name, m, r in (("friction", m_mu, r_mu), ("normal force", fn, r_n)):
-                yield stance, name, t, r @ into[stance] / m, r @ direct / m
+                yield stance, name, t, r @ into[stance] / m, r @ direct[stance] / m
 
 
 def margin_output(plant: PoincarePlant, xi: np.ndarray, friction: float, every: int = 8) -> np.ndarray:
@@ -193,9 +208,11 @@ def margin_output(plant: PoincarePlant, xi: np.ndarray, friction: float, every: 
 
 @dataclass
 class DisturbanceTolerance:
-    """The impact-velocity disturbance the walk tolerates, to first order.
+    """The disturbance d[k] the walk tolerates, to first order, in the study's channels:
+    the post-impact velocities [rad/s], every component of both impacts' states (rad and
+    rad/s alike), or the two touchdown heights [m].
 
-    Under white d[k] ~ N(0, σ² I) on the post-impact velocities (Problem 2's channels, once
+    Under white d[k] ~ N(0, σ² I) (Problem 2's channels, once
     per stride), the section state settles at covariance σ² Σ, Σ − AΣAᵀ = BBᵀ, and each
     within-step margin m moves by δm/m = c x + D d (:func:`_stride_rows`), with variance
     σ² (c Σ cᵀ + ‖D‖²). ``sigma`` is the σ at which the worst margin's standard deviation
@@ -205,12 +222,13 @@ class DisturbanceTolerance:
     after impact; its rigid walks fall at 2e-3 in 1 of 10 and at 3e-3 in 8 of 10. A first-order
     figure: a design with 6.2e-3 fell alike (its walks spread beyond the map's linear range)."""
 
-    sigma: float  # [rad/s]: the std of d[k] at which the worst margin's std equals the margin
+    sigma: float  # the std of d[k] at which the worst margin's std equals the margin (channel units)
     stance: str
     margin: str  # "friction" (µ F_n − ‖F_t‖) or "normal force"
     time: float  # into the phase [s]
     propagated: float  # std of δm/m per unit σ through the section state, √(c Σ cᵀ)
-    direct: float  # the part of d entering the phase directly, ‖D‖ (right stance only)
+    direct: float  # the part of d entering the phase directly, ‖D‖
+    disturbances: str = "velocities"  # the channels of d[k] (PoincarePlant.disturbances)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -219,10 +237,7 @@ class DisturbanceTolerance:
 def disturbance_tolerance(plant: PoincarePlant, xi: np.ndarray, friction: float, every: int = 2,
                           lin: Linearization | None = None) -> DisturbanceTolerance | None:
     """:class:`DisturbanceTolerance` at ξ (``lin``: plant(ξ), if already evaluated); None when
-    A(ξ) is not Schur stable (no stationary covariance) or the study's disturbances are not
-    the post-impact velocities."""
-    if plant.disturbances != "velocities":
-        return None
+    A(ξ) is not Schur stable (no stationary covariance)."""
     lin = plant(xi) if lin is None else lin
     if not np.all(np.isfinite(lin.A)) or spectral_radius(lin.A) >= 1:
         return None
@@ -234,4 +249,5 @@ def disturbance_tolerance(plant: PoincarePlant, xi: np.ndarray, friction: float,
                  for stance, name, t, c, D in _stride_rows(plant, xi, friction, every)),
                 key=lambda w: w[0] ** 2 + w[1] ** 2)
     propagated, direct, stance, name, t = worst
-    return DisturbanceTolerance(float(1.0 / np.hypot(propagated, direct)), stance, name, float(t), propagated, direct)
+    return DisturbanceTolerance(float(1.0 / np.hypot(propagated, direct)), stance, name, float(t), propagated, direct,
+                                plant.disturbances)
