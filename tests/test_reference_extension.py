@@ -68,3 +68,30 @@ def test_extension_round_trips_and_absent_means_quadratic(study, layout, tmp_pat
     f.write_text("family: output_pd\nreference_extension: cubic\nsubsystems: {human: {}, prosthesis: {}}\n")
     with pytest.raises(ConfigError, match="reference_extension"):
         load_controller(f)
+
+
+def test_a_late_touchdown_of_the_default_design_keeps_the_next_stance_in_its_cone():
+    """The failure the option removes, on the shipped 3D H2 design: the robustness matrix's
+    start of seed 3 (velocities off by 0.01 N(0, 1)) lifts the swing foot, which lands 4% of
+    a step late. With the references' curvature carried past the end, the landing swing leg
+    was driven 2–3 rad/s off and the next stance foot left the friction cone at once; along
+    the tangent, the walk takes both steps."""
+    from pathlib import Path
+
+    from bipedctl.cli.study import Study
+    from bipedctl.config.loader import config_path
+    from bipedctl.sim.rigid import RigidSimulator
+
+    ctrl = Path(__file__).resolve().parents[1] / "results" / "biped3d-h2" / "controller.yaml"
+    st = Study.open(config_path("studies", "biped3d-exp"), ctrl)
+    assert st.layout.spec.reference_extension == "linear"
+    orbit, n = st.orbit(), st.model.n
+    x0 = orbit.x_star.copy()
+    x0[n:] += 0.01 * np.random.default_rng(3).normal(size=n)  # as bipedctl.cli.robustness.cell_trial
+    walks = {}
+    for extension in ("linear", "quadratic"):
+        layout = st.layout.with_options(reference_extension=extension)
+        walks[extension] = RigidSimulator(st.model, orbit, layout, layout.xi0).run(x0, 2)
+    assert not walks["linear"].fell and walks["linear"].steps == 2
+    assert walks["quadratic"].fell and walks["quadratic"].steps == 1
+    assert "friction cone" in walks["quadratic"].reason
