@@ -228,7 +228,7 @@ class DisturbanceTolerance:
     time: float  # into the phase [s]
     propagated: float  # std of δm/m per unit σ through the section state, √(c Σ cᵀ)
     direct: float  # the part of d entering the phase directly, ‖D‖
-    disturbances: str = "velocities"  # the channels of d[k] (PoincarePlant.disturbances)
+    disturbances: str  # the channels of d[k] (PoincarePlant.disturbances)
 
     def as_dict(self) -> dict:
         return asdict(self)
