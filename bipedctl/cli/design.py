@@ -29,7 +29,8 @@ from bipedctl.cli.analyze import OutOpt, StudyArg, eigen_table
 from bipedctl.cli.common import console, handles_bad_input, write_atomic, write_json, write_page
 from bipedctl.cli.study import Study
 from bipedctl.config.errors import ConfigError
-from bipedctl.config.study import ExpDesign, H2Design
+from bipedctl.config.loader import config_path
+from bipedctl.config.study import ExpDesign, H2Design, load_study
 from bipedctl.control.layout import controller_yaml
 from bipedctl.model.legs import RobotScale
 from bipedctl.poincare.measured import MatchedChannels, touchdown_mismatch
@@ -68,9 +69,9 @@ def _row_printer(table_title: str):
 
 
 def run_design(kind: str, study: Path | None, out: Path, start: Path | None, overrides: dict,
-               resume: bool, certify: bool = False) -> None:
+               resume: bool, certify: bool = False, report_extra: dict | None = None) -> None:
     """One exp or H2 design of a study into ``out`` (report, controller, plot, checkpoint);
-    raises typer.Exit(1) when it does not converge."""
+    raises typer.Exit(1) when it does not converge. ``report_extra`` joins the report."""
     st = Study.open(study, start)
     schedule = st.spec.h2.rate_gain_schedule
     if kind == "h2" and schedule is not None:  # the stage's own law option, before any plant
@@ -79,7 +80,7 @@ def run_design(kind: str, study: Path | None, out: Path, start: Path | None, ove
     orbit = st.orbit_or_exit()
     plant, pools = st.design_plant(orbit, kind)
     try:
-        _design(kind, st, orbit, plant, pools, out, overrides, resume, certify, t0)
+        _design(kind, st, orbit, plant, pools, out, overrides, resume, certify, t0, report_extra or {})
     finally:
         for pool in pools:
             pool.close()
@@ -147,7 +148,7 @@ def _direct_h2(st: Study, plant, pools: list, xi0: np.ndarray, cfg, scale: np.nd
 
 
 def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, overrides: dict, resume: bool, certify: bool,
-            t0: float) -> None:
+            t0: float, report_extra: dict) -> None:
     xi0, history = st.layout.xi0.copy(), []
     ckpt = out / "checkpoint.json"
     if resume and ckpt.is_file():
@@ -239,7 +240,7 @@ def _design(kind: str, st: Study, orbit, plant, pools: list, out: Path, override
                               "matched_channels": matched, "direct": direct,
                               "xi": st.layout.named(res.xi), "free": [st.layout.names[k] for k in plant.free],
                               "seconds": time.perf_counter() - t0,
-                              "provenance": provenance(st.hashes())}
+                              "provenance": provenance(st.hashes())} | report_extra
     write_json(out / "report.json", report)
     write_page(out)
     if not res.ok:
@@ -305,8 +306,50 @@ def h2(study: StudyArg = None, out: OutOpt = Path("out/design-h2"),
     if max_rho is not None and not 0 < max_rho <= 1:
         raise ConfigError("--max-rho", "", "expected a number in (0, 1]")
     _check_step(step, H2Design)
+    stages = first_stages(study)
+    for k, first in enumerate(stages):  # the first-most into the deepest DIR/first-stage/…
+        folder = out.joinpath(*[FIRST_STAGE] * (len(stages) - k))
+        if resume and _finished(folder):
+            console.log(f"first stage {first.name}: done in {folder}")
+        else:
+            run_design("h2", first, folder, ctrl, {}, resume, report_extra=_first_stage_entry(stages[:k]))
+        ctrl = folder / "controller.yaml"
     run_design("h2", study, out, ctrl, {"w": w, "max_iter": max_iter, "method": method, "max_rho": max_rho,
-                                        "step": step}, resume, certify)
+                                        "step": step}, resume, certify, report_extra=_first_stage_entry(stages))
+
+
+FIRST_STAGE = "first-stage"
+
+
+def first_stages(study: Path | None) -> list[Path]:
+    """The studies whose H2 stages run before this one's (``h2.first_stage``, followed back),
+    the first to run first; a missing file or a cycle is a config error before anything runs."""
+    path = (Path(study) if study else config_path("studies", "biped3d-exp")).resolve()
+    chain, seen = [], {path}
+    spec, root = load_study(path)
+    while spec.h2.first_stage is not None:
+        first = (root / spec.h2.first_stage).resolve()
+        if not first.is_file():
+            raise ConfigError(str(path), "h2.first_stage", f"no study file {first}")
+        if first in seen:
+            raise ConfigError(str(path), "h2.first_stage", f"{first.name} is already a stage of this chain (a cycle)")
+        seen.add(first)
+        chain.append(first)
+        path, (spec, root) = first, load_study(first)
+    return chain[::-1]
+
+
+def _first_stage_entry(stages: list[Path]) -> dict:
+    """The report's record of the stage this one started from (none: the `--from` design)."""
+    if not stages:
+        return {}
+    return {"first_stage": {"study": stages[-1].name, "folder": FIRST_STAGE}}
+
+
+def _finished(folder: Path) -> bool:
+    """A stage's folder holds a converged design (``--resume`` does not redo it)."""
+    report = folder / "report.json"
+    return report.is_file() and json.loads(report.read_text()).get("status") == "converged"
 
 
 def run_stride(study: Path | None, start: Path, out: Path, overrides: dict) -> None:

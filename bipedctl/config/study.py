@@ -77,6 +77,10 @@ class H2Design(Strict):
     # (None: the start's own law), as `design law --rate-gain-start` would: an exp design
     # without it, then the H2 stage with it, in two stages (studies/biped3d-exp.yaml)
     rate_gain_schedule: RateGainSchedule | None = None
+    # a study (relative to this one's folder) whose H2 stage runs first, from the `--from`
+    # design, into DIR/first-stage: this stage then starts from its result. Chains follow
+    # (that study's own first_stage runs before it), each stage with its own terms and settings
+    first_stage: str | None = None
 
 
 class StrideDesign(Strict):

@@ -4,6 +4,7 @@ kd: 35.0
 rate_gain_schedule:
   start: 0.1
   fraction: 0.3
+reference_extension: linear
 subsystems:
   human:
     free:

@@ -1,6 +1,7 @@
 family: output_pd
 kp: 300.0
 kd: 35.0
+reference_extension: linear
 subsystems:
   human:
     free:
