@@ -152,6 +152,9 @@ def test_import_writes_a_study_that_validates(tmp_path):
 
     st = Study.open(out / "study.yaml")
     assert set(st.spec.model_dump()) >= {"robot", "gait", "controller"}
+    # the default controller's references past the step's end (session 36), whatever the robot's size
+    default = yaml.safe_load(config_path("controllers", "biped3d").read_text())
+    assert st.layout.spec.reference_extension == default["reference_extension"] == "linear"
     text = (out / "robot.yaml").read_text()
     assert text.startswith("# imported from") and "averaged as mirror images" in text
     gait = yaml.safe_load((out / "gait.yaml").read_text())

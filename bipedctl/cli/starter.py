@@ -43,6 +43,7 @@ def starter_files(spec: RobotSpec) -> dict[str, dict]:
     if three_d:
         g["step_width"] = gait.step_width * hip / hip_ref  # the feet as far inside the hips
     c = {"family": "output_pd", "kp": ctrl.kp * torque, "kd": ctrl.kd * torque * time,
+         "reference_extension": ctrl.reference_extension,  # past the step's end: scale-free
          "subsystems": {name: {"free": ["H"]} for name in spec.subsystems}}
     study = {"name": spec.name, "robot": "robot.yaml", "gait": "gait.yaml", "controller": "controller.yaml",
              "exp": {"w": 5.0, "max_iter": 20, "target_rho": 0.7}, "h2": {"w": 0.1, "max_iter": 8, "method": "bfgs"}}
