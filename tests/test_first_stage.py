@@ -81,3 +81,15 @@ def test_bad_first_stage_is_a_config_error(tmp_path, first_stage, message):
     assert res.exit_code == 2, res.output
     assert "h2.first_stage" in res.output and message in res.output and "Traceback" not in res.output
     assert not out.exists()
+
+
+def test_a_bad_later_stage_stops_the_chain_before_the_first_runs(tmp_path):
+    """The second stage's robot file is missing: a config error before the first stage writes."""
+    _write(tmp_path / "first.yaml", name="first", h2=BFGS)
+    study = _write(tmp_path / "main.yaml", name="main", h2=BFGS | {"first_stage": "first.yaml"},
+                   robot=str(tmp_path / "no-robot.yaml"))
+    out = tmp_path / "out"
+    res = _h2(study, START, out)
+    assert res.exit_code == 2, res.output
+    assert "no-robot.yaml" in res.output and "Traceback" not in res.output
+    assert not out.exists()

@@ -288,7 +288,8 @@ def exp(study: StudyArg = None, out: OutOpt = Path("out/design-exp"),
 @app.command("h2")
 @handles_bad_input
 def h2(study: StudyArg = None, out: OutOpt = Path("out/design-h2"),
-       from_: Annotated[Path, typer.Option("--from", help="An exp design's output folder.")] = Path("out/design-exp"),
+       from_: Annotated[Path, typer.Option("--from", help="An exp design's output folder (with the study's "
+                                          "h2.first_stage, that stage's start).")] = Path("out/design-exp"),
        w: Annotated[float | None, typer.Option()] = None,
        max_iter: Annotated[int | None, typer.Option("--max-iter")] = None,
        method: MethodOpt = None,
@@ -298,7 +299,9 @@ def h2(study: StudyArg = None, out: OutOpt = Path("out/design-h2"),
        resume: Annotated[bool, typer.Option()] = False,
        certify: Annotated[bool, typer.Option(help="Evaluate Theorem 3's condition (44) at each iterate.")] = False,
        ) -> None:
-    """Robust H2 design (Section V) starting from an exponentially stable controller."""
+    """Robust H2 design (Section V) starting from an exponentially stable controller; a study
+    with ``h2.first_stage`` runs that study's H2 stage first, into DIR/first-stage (the options
+    here are this stage's)."""
     ctrl = from_ / "controller.yaml"
     if not ctrl.is_file():
         raise ConfigError(str(ctrl), "", "no designed controller here (run `bipedctl design exp` first)")
@@ -307,6 +310,8 @@ def h2(study: StudyArg = None, out: OutOpt = Path("out/design-h2"),
         raise ConfigError("--max-rho", "", "expected a number in (0, 1]")
     _check_step(step, H2Design)
     stages = first_stages(study)
+    for path in [*stages[1:], study] if stages else []:  # every later stage's files, before any writes
+        Study.open(path, ctrl)
     for k, first in enumerate(stages):  # the first-most into the deepest DIR/first-stage/…
         folder = out.joinpath(*[FIRST_STAGE] * (len(stages) - k))
         if resume and _finished(folder):
