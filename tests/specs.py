@@ -12,6 +12,8 @@ def study_spec(name: str) -> dict:
     for key in ("robot", "gait", "controller", "orbit"):
         if key in spec:
             spec[key] = str((src.parent / spec[key]).resolve())
+    if "first_stage" in spec.get("h2", {}):
+        spec["h2"]["first_stage"] = str((src.parent / spec["h2"]["first_stage"]).resolve())
     return spec
 
 

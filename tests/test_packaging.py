@@ -35,7 +35,11 @@ def test_every_shipped_study_is_a_valid_spec():
 
     studies = sorted((REPO / "configs" / "studies").glob("*.yaml"))
     assert len(studies) > 10
+    from bipedctl.cli.design import first_stages
+
     for path in studies:
         spec, folder = load_study(path)
         for ref in (spec.robot, spec.gait, spec.controller):
             assert (folder / ref).is_file(), (path.name, ref)
+        first_stages(path)  # the H2 stages it runs first exist and form no cycle
+    assert [p.name for p in first_stages(config_path("studies", "biped3d-exp"))] == ["biped3d-h2-touchdown.yaml"]

@@ -71,7 +71,8 @@ def test_extension_round_trips_and_absent_means_quadratic(study, layout, tmp_pat
 
 
 def test_a_late_touchdown_of_the_default_design_keeps_the_next_stance_in_its_cone():
-    """The failure the option removes, on the shipped 3D H2 design: the robustness matrix's
+    """The failure the option removes, on the 3D H2 design of sessions 35–36
+    (results/biped3d-h2-from-exp, the default then): the robustness matrix's
     start of seed 3 (velocities off by 0.01 N(0, 1)) lifts the swing foot, which lands 4% of
     a step late. With the references' curvature carried past the end, the landing swing leg
     was driven 2–3 rad/s off and the next stance foot left the friction cone at once; along
@@ -82,7 +83,7 @@ def test_a_late_touchdown_of_the_default_design_keeps_the_next_stance_in_its_con
     from bipedctl.config.loader import config_path
     from bipedctl.sim.rigid import RigidSimulator
 
-    ctrl = Path(__file__).resolve().parents[1] / "results" / "biped3d-h2" / "controller.yaml"
+    ctrl = Path(__file__).resolve().parents[1] / "results" / "biped3d-h2-from-exp" / "controller.yaml"
     st = Study.open(config_path("studies", "biped3d-exp"), ctrl)
     assert st.layout.spec.reference_extension == "linear"
     orbit, n = st.orbit(), st.model.n

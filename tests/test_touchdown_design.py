@@ -45,15 +45,20 @@ def test_touchdown_h2_stage_from_the_shipped_exp_design(tmp_path, cache, name, s
 
 
 def test_default_h2_stage_puts_the_schedule_in_and_sums_its_terms(tmp_path, cache):
-    """The default study's H2 stage from the shipped exp design (4 BFGS iterations): it starts
-    at the exp ξ under the scheduled law (ρ 0.774, against the plain law's 0.649), writes a
-    controller with the schedule, keeps ρ under the cap, and its two terms' weighted squares
-    add up to the report's H2²; the first term's plant is the contact-margin output of the
-    impact-state channels."""
+    """The default study's two H2 stages from the shipped exp design (4 BFGS iterations each):
+    the touchdown-height stage (h2.first_stage) into DIR/first-stage, then from its ξ under the
+    scheduled law (ρ 0.782 at the full first stage, against the plain law's 0.650) the two
+    terms. It writes a controller with the schedule, keeps ρ under the cap, and its two terms'
+    weighted squares add up to the report's H2²; the first term's plant is the contact-margin
+    output of the impact-state channels."""
     from bipedctl.control.layout import load_controller
 
     spec = study_spec("biped3d-exp")
-    spec["h2"]["bfgs_iterations"] = 4
+    first = study_spec(Path(spec["h2"]["first_stage"]).stem)
+    assert first["disturbance_channels"] == "ground_height" and first["output"] == "state"
+    first["h2"]["bfgs_iterations"] = spec["h2"]["bfgs_iterations"] = 4
+    (tmp_path / "first.yaml").write_text(yaml.safe_dump(first))
+    spec["h2"]["first_stage"] = "first.yaml"
     study = tmp_path / "study.yaml"
     study.write_text(yaml.safe_dump(spec))
     out = tmp_path / "h2"
@@ -61,8 +66,10 @@ def test_default_h2_stage_puts_the_schedule_in_and_sums_its_terms(tmp_path, cach
                                    "--out", str(out)])
     assert res.exit_code in (0, 1), res.output
     rep = json.loads((out / "report.json").read_text())
-    exp = json.loads((RESULTS / "biped3d-exp" / "report.json").read_text())
-    assert rep["initial"]["spectral_radius"] > exp["final"]["spectral_radius"] + 0.05  # the scheduled law's map
+    stage = json.loads((out / "first-stage" / "report.json").read_text())
+    assert rep["first_stage"]["study"] == "first.yaml"
+    # the first stage's ξ under the scheduled law: another map than the first stage's own
+    assert rep["initial"]["spectral_radius"] > stage["final"]["spectral_radius"] + 0.05
     assert load_controller(out / "controller.yaml").rate_gain_schedule is not None
     assert rep["final"]["spectral_radius"] <= spec["h2"]["max_rho"] + 1e-9
     weight = spec["h2_terms"][0]["weight"]
@@ -70,7 +77,7 @@ def test_default_h2_stage_puts_the_schedule_in_and_sums_its_terms(tmp_path, cach
         own, term = rep["h2_terms"][stage].values()
         assert own["h2_norm"] ** 2 + weight ** 2 * term["h2_norm"] ** 2 == pytest.approx(
             rep[stage]["h2_norm"] ** 2, rel=1e-8)
-    assert rep["final"]["h2_norm"] < 0.8 * rep["initial"]["h2_norm"]
+    assert rep["final"]["h2_norm"] < 0.97 * rep["initial"]["h2_norm"]  # 276 → 262 in 4 iterations
     st = Study.open(study, out / "controller.yaml")
     plant = st.plant(st.orbit())
     lin = plant(st.layout.xi0)

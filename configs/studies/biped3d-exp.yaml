@@ -13,20 +13,25 @@ gait: ../gaits/biped3d-0.6.yaml
 controller: ../controllers/biped3d.yaml
 orbit: ../orbits/biped3d-0.6.npz
 exp: {w: 5.0, max_iter: 20, target_rho: 0.7}
-# H2 (two stages from here: `design exp`, then `design h2 --from` it): the exp design's ξ under
-# the law with the rate-gain schedule (g₀ 0.1 over 30% of each phase: K_v low right after an
-# impact, where the references move fastest and the rate gains unload the new stance foot;
-# ρ 0.649 → 0.774), then Problem 2 with two terms on that map, by BFGS with ρ ≤ 0.65:
-# - d[k] every state component after both impacts, the within-step contact margins' relative
-#   use (friction cone and normal force along both stances) as output: an impact model's error
-#   should not close a margin;
-# - d[k] the touchdown heights, the whole state as output, at weight 0.5: the walk's shift on
-#   stairs or sunk-in ground (the DC gain (I − A)⁻¹B), which the margin output leaves free.
-# In sessions 27–34 the H2 stage was the second term alone on the paper's law (now
-# studies/biped3d-h2-touchdown.yaml; 12 of the robustness matrix's 24 cells). From the exp
-# design: ρ 0.774 → 0.474, H2 920.6 → 153.6 (27 s); 17 of the 24 cells at fall rate 0, 10 trials
-# (results/robustness-biped3d-h2; the same terms from the scheduled touchdown design: 20, on 5
-# trials in the rigid cells; results/README.md, sessions 34 and 35).
+# H2 (`design exp`, then `design h2 --from` it), in two H2 stages since session 37:
+# 1. h2.first_stage, studies/biped3d-h2-touchdown.yaml (the default H2 stage of sessions
+#    27–34): d[k] the touchdown heights, the whole state as output, BFGS at ρ ≤ 0.65 (730.8 →
+#    75.07), into DIR/first-stage;
+# 2. from it, the law with the rate-gain schedule (g₀ 0.1 over 30% of each phase: K_v low right
+#    after an impact, where the references move fastest and the rate gains unload the new
+#    stance foot; ρ 0.650 → 0.782), then Problem 2 with two terms on that map, by BFGS with
+#    ρ ≤ 0.65:
+#    - d[k] every state component after both impacts, the within-step contact margins'
+#      relative use (friction cone and normal force along both stances) as output: an impact
+#      model's error should not close a margin;
+#    - d[k] the touchdown heights, the whole state as output, at weight 0.5: the walk's shift
+#      on stairs or sunk-in ground (the DC gain (I − A)⁻¹B), which the margin output leaves free.
+#    ρ 0.782 → 0.482, H2 808.9 → 141.5, the terms 112.9 and 170.3: the design of session 34's
+#    studies/biped3d-margins-stairs.yaml, bit for bit.
+# Sessions 35–36 ran stage 2 from the exp design itself (now studies/biped3d-h2-from-exp.yaml:
+# 21 of the matrix's 24 cells with the controller's linear extension). From the touchdown
+# design, with the extension, the −2 mm stairs and the soft grounds of 3–4 mm sink walk too
+# (results/README.md, session 37).
 disturbance_channels: impact_states
 output: contact_margins
 h2_terms:
@@ -36,3 +41,4 @@ h2:
   max_rho: 0.65
   bfgs_iterations: 60
   rate_gain_schedule: {start: 0.1, fraction: 0.3}
+  first_stage: biped3d-h2-touchdown.yaml
