@@ -218,3 +218,35 @@ def test_a_walk_past_its_wall_clock_limit_stops_unfinished(study, orbit, model):
             {"seed": 1, "fell": False, "reason": "completed", "steps": 4, "mean_com_velocity_deviation": 0.0}]
     row = summarize(cell, runs)
     assert row["unfinished"] == 1 and row["fall_rate"] == 0.5 and row["fall_reasons"] == {TIMED_OUT: 1}
+
+
+def test_a_study_edited_during_the_run_does_not_stop_the_report(tmp_path, monkeypatch):
+    """The matrix reads its study once: an edit while the walks run (here a key the running
+    code does not know) neither stops the report nor changes the inputs' hashes it records."""
+    from pathlib import Path
+
+    import yaml
+    from specs import study_spec
+
+    import bipedctl.cli.robustness as rob
+    from bipedctl.config.loader import spec_hash
+
+    study = tmp_path / "study.yaml"
+    study.write_text(yaml.safe_dump(study_spec("biped2d-exp")))
+    before = spec_hash(study)
+    walks = rob.run_matrix
+
+    def edited_midway(*args, **kw):
+        matrix = walks(*args, **kw)
+        study.write_text(study.read_text() + "not_a_key: 1\n")
+        return matrix
+
+    monkeypatch.setattr(rob, "run_matrix", edited_midway)
+    grid = tmp_path / "grid.yaml"
+    grid.write_text("trials: 1\nsteps: 3\ncells:\n  - {name: rigid, model: rigid}\n")
+    out = tmp_path / "rob"
+    ctrl = Path(__file__).resolve().parents[1] / "results" / "biped2d-exp" / "controller.yaml"
+    res = runner.invoke(app, ["robustness", str(study), "--controller", str(ctrl), "--grid", str(grid),
+                              "--workers", "1", "--max-fall-rate", "1", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert json.loads((out / "robustness.json").read_text())["provenance"]["inputs"]["study"] == before

@@ -156,8 +156,9 @@ def robustness(study: StudyArg = None,
         except ConfigError as exc:
             raise ConfigError(str(grid or "default grid"), f"cells[{i}].model", exc.message) from None
     controllers = [controller, *(compare or [])]
-    for c in controllers:  # bad input before any work
-        Study.open(study, c)
+    # bad input before any work; the inputs' hashes as the walks read them (the files may be
+    # edited during a long run: the report must not read them again)
+    inputs = [Study.open(study, c) for c in controllers][0].hashes()
     console.print(f"robustness: {len(g.cells)} cells × {len(controllers)} controllers × {g.trials} trials "
                   f"of {g.steps} steps on {workers} processes")
     terminal = is_terminal()
@@ -171,12 +172,11 @@ def robustness(study: StudyArg = None,
     matrix = run_matrix(study, controllers, g, workers, log)
     wall = time.perf_counter() - t0
     labels = list(next(iter(matrix.values())))
-    st = Study.open(study, controller)
     report = {"grid": g.model_dump(), "controllers": {lb: str(c) if c else "study default"
                                                        for lb, c in zip(labels, controllers, strict=True)},
               "cells": matrix, "max_fall_rate": max_fall_rate, "workers": workers, "wall_seconds": wall,
               "worst_fall_rate": {lb: max(matrix[c][lb]["fall_rate"] for c in matrix) for lb in labels},
-              "provenance": provenance(st.hashes())}
+              "provenance": provenance(inputs)}
     out.mkdir(parents=True, exist_ok=True)
     _heat_map(matrix, labels, out / "robustness.png")
     write_json(out / "robustness.json", report)
