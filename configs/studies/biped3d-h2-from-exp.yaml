@@ -3,8 +3,9 @@
 # the default study (impact states → contact margins, touchdown heights → state at weight
 # 0.5). Since session 37 the default study runs the touchdown-height stage first
 # (h2.first_stage); with the controller's linear extension this one-stage design falls on
-# the −2 mm stairs and the 1 mm footholds in 1 of 10 walks each (seed 3), where the two-stage
-# design walks both (results/README.md, session 37). Its exp section is the default study's.
+# the −2 mm stairs and the 1 mm footholds in 1 of 10 walks each (seed 3); the two-stage design
+# walks the stairs 10 of 10 and holds about 2 mm more height on stairs up and on soft ground
+# (results/README.md, session 37). Its exp section is the default study's.
 # The paper's 3D example (Section VII): human = torso + right leg, prosthesis = left leg,
 # 78 free output-matrix entries. w = 5 is the largest trust region (w shrinks by the accepted
 # fraction of each step and grows back after full steps): on this gait ρ(ξ⁰) = 91.2 and it
