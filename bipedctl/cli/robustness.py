@@ -156,9 +156,9 @@ def robustness(study: StudyArg = None,
         except ConfigError as exc:
             raise ConfigError(str(grid or "default grid"), f"cells[{i}].model", exc.message) from None
     controllers = [controller, *(compare or [])]
-    # bad input before any work; the inputs' hashes as the walks read them (the files may be
-    # edited during a long run: the report must not read them again)
-    inputs = [Study.open(study, c) for c in controllers][0].hashes()
+    opened = [Study.open(study, c) for c in controllers]  # bad input before any work
+    # the inputs' hashes as the walks read them: a long run's files may be edited meanwhile
+    inputs = opened[0].hashes()
     console.print(f"robustness: {len(g.cells)} cells × {len(controllers)} controllers × {g.trials} trials "
                   f"of {g.steps} steps on {workers} processes")
     terminal = is_terminal()
